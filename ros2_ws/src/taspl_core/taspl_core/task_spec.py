@@ -1,0 +1,76 @@
+"""What the learning algorithms need to know about a task, and nothing more.
+
+Every environment the library learns in (the Gymnasium classics, the MuJoCo
+robot tasks, the live ROS graph) describes itself with one `TaskSpec`, so the
+same PILOTING / TIPS code runs in all of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+NullPrior = Callable[[np.ndarray], np.ndarray]
+"""n(s): the desired value of the unobserved dims u given the full state s."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """The task as the thesis defines it (chapter 4 and Table 5-1).
+
+    `observed` indexes the task-space dims o inside the full state s; the
+    remaining dims are u, whose target in the IIDM comes from `null_prior`.
+    `weights` has one entry per dim of s: the diagonal of w in
+    argmin_a || w * ([o_des, n(s)] - f(s, a)) ||.
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    observed: tuple[int, ...]
+    num_actions: int
+    e_o: tuple[float, ...]
+    weights: tuple[float, ...]
+    null_prior: NullPrior | None = None
+    action_values: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        n = len(self.state_names)
+        if not self.observed or any(not 0 <= i < n for i in self.observed):
+            raise ValueError(f"{self.name}: observed {self.observed} must index a state of {n} dims")
+        if len(set(self.observed)) != len(self.observed):
+            raise ValueError(f"{self.name}: observed {self.observed} repeats a dim")
+        if len(self.e_o) != len(self.observed):
+            raise ValueError(
+                f"{self.name}: e_o has {len(self.e_o)} entries, expected one per observed dim "
+                f"({len(self.observed)})"
+            )
+        if len(self.weights) != n:
+            raise ValueError(f"{self.name}: weights has {len(self.weights)} entries, expected {n}")
+        if self.num_actions < 1:
+            raise ValueError(f"{self.name}: num_actions must be >= 1")
+        if self.action_values and len(self.action_values) != self.num_actions:
+            raise ValueError(f"{self.name}: action_values must list all {self.num_actions} actions")
+
+    @property
+    def state_dim(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def obs_dim(self) -> int:
+        return len(self.observed)
+
+    @property
+    def unobserved(self) -> tuple[int, ...]:
+        return tuple(i for i in range(self.state_dim) if i not in self.observed)
+
+
+class TrueDynamics(Protocol):
+    """The true-FDM hook: the environment's own physics stepped from a copy.
+
+    Given states `s` (B, state_dim) and action indices `a` (B,), returns the
+    next states (B, state_dim) without touching the live environment.
+    """
+
+    def __call__(self, s: np.ndarray, a: np.ndarray) -> np.ndarray: ...

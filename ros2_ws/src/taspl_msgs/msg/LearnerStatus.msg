@@ -1,0 +1,12 @@
+std_msgs/Header header
+# explore, teach, execute or relearn_dynamics.
+string mode
+uint32 episode
+uint32 step
+float64 episode_return
+# Corrections per step over the current episode.
+float64 feedback_rate
+float64 fdm_loss
+float64 policy_loss
+# Inputs rejected so far (bad corrections, bad states, stale streams, ...).
+uint32 rejected
