@@ -1,25 +1,19 @@
-# Source this file (`source env.sh`) for a shell with the TaSPL-ROS environment:
-# the project's virtual environment, ROS 2 Jazzy from its wheels, and the
-# colcon workspace overlay. `make setup` creates what it points at.
-_taspl_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
-if [ ! -f "$_taspl_root/.venv/.setup-ok" ] || [ ! -f "$_taspl_root/ros2_ws/install/local_setup.sh" ]; then
-  echo "env.sh: the environment is not set up yet; run 'make setup' in $_taspl_root" >&2
+# `source env.sh`: a shell with everything TaSPL-ROS needs: the project's
+# virtual environment, ROS 2 Jazzy from its wheels and the colcon workspace
+# overlay, so `learner`, `sim`, ... are on PATH and taspl_msgs is importable.
+# `make setup` creates what it points at.
+TASPL_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
+if [ ! -f "$TASPL_ROOT/.venv/.setup-ok" ] || [ ! -f "$TASPL_ROOT/ros2_ws/install/.build-ok" ]; then
+  echo "env.sh: TaSPL-ROS is not set up (or a set-up did not finish); run 'make setup' in $TASPL_ROOT" >&2
   return 1 2>/dev/null || exit 1
 fi
-export VIRTUAL_ENV="$_taspl_root/.venv"
-case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
-# The wheels install ROS 2 into the venv prefix; it has no setup script of its own.
-case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
-case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" ;; esac
-case ":${LD_LIBRARY_PATH:-}:" in *":$VIRTUAL_ENV/lib:"*) ;; *) export LD_LIBRARY_PATH="$VIRTUAL_ENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" ;; esac
-export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-# The workspace overlay: puts each package's lib/<pkg> executables, Python
-# modules and generated message libraries in reach.
-COLCON_CURRENT_PREFIX="$_taspl_root/ros2_ws/install" . "$_taspl_root/ros2_ws/install/local_setup.sh"
-for _taspl_pkg in "$_taspl_root"/ros2_ws/install/*/; do
+export TASPL_ROOT
+. "$TASPL_ROOT/scripts/ros_env.sh"
+# colcon's overlay: each package's Python modules and generated message libraries.
+COLCON_CURRENT_PREFIX="$TASPL_ROOT/ros2_ws/install" . "$TASPL_ROOT/ros2_ws/install/local_setup.sh"
+# The pip world's equivalent of `ros2 run <pkg> <exe>`: lib/<pkg>/ on PATH.
+for _taspl_pkg in "$TASPL_ROOT"/ros2_ws/install/*/; do
   _taspl_pkg="${_taspl_pkg%/}/lib/$(basename "$_taspl_pkg")"
-  [ -d "$_taspl_pkg" ] || continue
-  case ":$PATH:" in *":$_taspl_pkg:"*) ;; *) PATH="$_taspl_pkg:$PATH" ;; esac
+  [ -d "$_taspl_pkg" ] && _taspl_prepend PATH "$_taspl_pkg"
 done
-export PATH
-unset _taspl_root _taspl_pkg
+unset _taspl_pkg

@@ -7,8 +7,9 @@ same PILOTING / TIPS code runs in all of them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -38,7 +39,9 @@ class TaskSpec:
     def __post_init__(self) -> None:
         n = len(self.state_names)
         if not self.observed or any(not 0 <= i < n for i in self.observed):
-            raise ValueError(f"{self.name}: observed {self.observed} must index a state of {n} dims")
+            raise ValueError(
+                f"{self.name}: observed {self.observed} must index a state of {n} dims"
+            )
         if len(set(self.observed)) != len(self.observed):
             raise ValueError(f"{self.name}: observed {self.observed} repeats a dim")
         if len(self.e_o) != len(self.observed):
