@@ -8,6 +8,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3
 from std_msgs.msg import Header
+
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 
 pytestmark = pytest.mark.graph

@@ -23,6 +23,8 @@ setup(
     entry_points={
         "console_scripts": [
             "dds_roundtrip = taspl_core.nodes.dds_roundtrip:main",
+            "recorder = taspl_core.nodes.recorder:main",
+            "bag_info = taspl_core.nodes.bag_info:main",
         ],
     },
 )

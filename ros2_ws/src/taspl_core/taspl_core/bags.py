@@ -1,0 +1,184 @@
+"""rosbag2 bags (MCAP, metadata version 9) written and read with rosbags.
+
+No ROS here: the recorder node hands over serialized CDR bytes as they came
+off DDS, and everything offline (bag_info, recovery, retraining) reads bags
+with the same type store, so a bag written here opens in `ros2 bag` on any
+Jazzy machine that has taspl_msgs built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.interfaces import Qos
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+BAG_VERSION = 9
+
+
+def make_typestore(package_shares: Iterable[Path] = ()) -> Typestore:
+    """The ROS 2 Jazzy types plus the `msg/*.msg` of each given `share/<pkg>` folder."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: dict[str, Any] = {}
+    for share in package_shares:
+        for msg_file in sorted(Path(share, "msg").glob("*.msg")):
+            types.update(
+                get_types_from_msg(msg_file.read_text(), f"{share.name}/msg/{msg_file.stem}")
+            )
+    store.register(types)
+    return store
+
+
+class BagWriter:
+    """A bag being recorded; `flush` bounds what a SIGKILL can lose."""
+
+    def __init__(self, path: Path, typestore: Typestore) -> None:
+        self.path = Path(path)
+        self.typestore = typestore
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._connections: dict[str, Any] = {}
+        self.counts: dict[str, int] = {}
+
+    def knows(self, msgtype: str) -> bool:
+        return msgtype in self.typestore.fielddefs
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
+        if not self.knows(msgtype):
+            raise KeyError(f"{msgtype}: no definition in the type store")
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=self.typestore, offered_qos_profiles=list(qos)
+        )
+        self.counts[topic] = 0
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._connections
+
+    def write(self, topic: str, timestamp_ns: int, cdr: bytes | memoryview) -> None:
+        self._writer.write(self._connections[topic], timestamp_ns, cdr)
+        self.counts[topic] += 1
+
+    def flush(self) -> None:
+        """Close the pending MCAP chunk and push it to disk.
+
+        rosbags keeps up to 1 MiB in memory; after a flush everything written so
+        far survives a SIGKILL and `bag_info --recover` gets it back.
+        """
+        storage = self._writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+        if storage is not None:
+            storage.bio.flush()
+
+    def close(self) -> None:
+        self._writer.close()
+
+
+@dataclass
+class TopicInfo:
+    topic: str
+    msgtype: str
+    count: int
+    qos: list[Qos] = field(default_factory=list)
+
+
+@dataclass
+class BagInfo:
+    path: Path
+    duration_s: float
+    start_ns: int
+    end_ns: int
+    size_bytes: int
+    topics: list[TopicInfo]
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics)
+
+    def format(self) -> str:
+        lines = [
+            f"Bag:      {self.path}",
+            f"Size:     {self.size_bytes / 1e6:.2f} MB",
+            f"Duration: {self.duration_s:.3f} s",
+            f"Messages: {self.message_count}",
+            "Topics:",
+        ]
+        width = max((len(t.topic) for t in self.topics), default=0)
+        for t in sorted(self.topics, key=lambda t: t.topic):
+            lines.append(f"  {t.topic:<{width}}  {t.count:>8}  {t.msgtype}")
+        return "\n".join(lines)
+
+
+def bag_info(path: Path) -> BagInfo:
+    path = Path(path)
+    with Reader(path) as reader:
+        topics = [
+            TopicInfo(c.topic, c.msgtype, c.msgcount, list(c.ext.offered_qos_profiles))
+            for c in reader.connections
+        ]
+        size = sum(p.stat().st_size for p in path.iterdir() if p.is_file())
+        return BagInfo(
+            path, reader.duration / 1e9, reader.start_time, reader.end_time, size, topics
+        )
+
+
+def read_messages(
+    paths: Iterable[Path], topics: Sequence[str], typestore: Typestore
+) -> Iterator[tuple[str, int, Any]]:
+    """(topic, timestamp_ns, message) of the given topics, bag after bag, in time order."""
+    for path in paths:
+        with Reader(Path(path)) as reader:
+            wanted = [c for c in reader.connections if c.topic in topics]
+            for conn, timestamp, raw in reader.messages(connections=wanted):
+                yield conn.topic, timestamp, typestore.deserialize_cdr(raw, conn.msgtype)
+
+
+def bag_topics(path: Path) -> dict[str, str]:
+    with Reader(Path(path)) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+def recover(damaged: Path, output: Path, typestore: Typestore) -> BagInfo:
+    """Rewrite the complete chunks of an MCAP file cut off mid-write as a new bag.
+
+    A recorder killed without closing leaves an MCAP file without its summary
+    and a bag folder without metadata.yaml; rosbags cannot open that, but the
+    records before the cut are intact. They are read with the independent
+    `mcap` reader and written again, with their QoS, into `output`.
+    """
+    damaged = Path(damaged)
+    mcap_file = next(damaged.glob("*.mcap"), None) if damaged.is_dir() else damaged
+    if mcap_file is None or not mcap_file.exists():
+        raise FileNotFoundError(f"no .mcap file at {damaged}")
+    schemas: dict[int, str] = {}
+    channels: dict[int, Channel] = {}
+    writer = BagWriter(output, typestore)
+    try:
+        with mcap_file.open("rb") as stream:
+            try:
+                for record in StreamReader(stream).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record.name
+                    elif isinstance(record, Channel):
+                        channels[record.id] = record
+                    elif isinstance(record, Message):
+                        channel = channels[record.channel_id]
+                        if not writer.has_topic(channel.topic):
+                            dumped = channel.metadata.get("offered_qos_profiles", "")
+                            qos = parse_qos(dumped) if dumped else []
+                            writer.add_topic(channel.topic, schemas[channel.schema_id], qos)
+                        writer.write(channel.topic, record.log_time, record.data)
+            except (McapError, EOFError, ValueError, KeyError):
+                pass  # the cut: everything before it has been copied
+    finally:
+        writer.close()
+    return bag_info(output)

@@ -1,0 +1,168 @@
+"""recorder: every topic of the graph, as raw CDR, into one rosbag2 MCAP bag.
+
+Topics are discovered continuously, so ones that appear later are recorded
+too. Each is subscribed with the QoS its publishers offer (reliable only when
+all of them are, transient-local likewise) and that QoS goes into the bag, as
+`ros2 bag record` does. Messages are never deserialized on the way.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+import sys
+from datetime import datetime
+from pathlib import Path
+
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+
+from taspl_core.bags import BagWriter, make_typestore
+from taspl_core.nodes.runner import spin_node
+
+CUSTOM_MESSAGE_PACKAGES = ("taspl_msgs",)
+
+
+def _qos_time(duration) -> QosTime:
+    sec, nsec = divmod(duration.nanoseconds, 1_000_000_000)
+    return QosTime(int(sec), int(nsec))
+
+
+def to_bag_qos(profile: QoSProfile) -> Qos:
+    """rclpy's QoS as rosbags stores it; the enums share rmw's numbering."""
+    return Qos(
+        QosHistory(int(profile.history)),
+        profile.depth,
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        _qos_time(profile.deadline),
+        _qos_time(profile.lifespan),
+        QosLiveliness(int(profile.liveliness)),
+        _qos_time(profile.liveliness_lease_duration),
+        profile.avoid_ros_namespace_conventions,
+    )
+
+
+def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
+    """The QoS that matches every offering publisher without losing what they keep."""
+    reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = bool(offered) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def message_class(type_name: str) -> type:
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _descriptor(text: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text)
+
+
+class Recorder(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        output = self.declare_parameter(
+            "output", "", _descriptor("bag folder to create; empty: bags/taspl_<date>_<time>")
+        ).value
+        self.discovery_period = self.declare_parameter(
+            "discovery_period", 0.2, _descriptor("seconds between looks for new topics")
+        ).value
+        flush_period = self.declare_parameter(
+            "flush_period",
+            1.0,
+            _descriptor("seconds between flushes to disk (bounds a SIGKILL's loss)"),
+        ).value
+        self.depth = self.declare_parameter(
+            "queue_depth", 1000, _descriptor("subscription depth per topic")
+        ).value
+        exclude = self.declare_parameter(
+            "exclude", "", _descriptor("regular expression of topics not to record")
+        ).value
+        self._exclude = re.compile(exclude) if exclude else None
+
+        path = Path(output or f"bags/taspl_{datetime.now():%Y%m%d_%H%M%S}")
+        self.bag = BagWriter(path, make_typestore(self._custom_shares()))
+        self._recording: dict[str, object] = {}
+        self._skipped: set[str] = set()
+        self.create_timer(self.discovery_period, self._discover)
+        self.create_timer(flush_period, self.bag.flush)
+        self._discover()
+        self.get_logger().info(f"recording to {path}")
+
+    def _custom_shares(self) -> list[Path]:
+        shares = []
+        for pkg in CUSTOM_MESSAGE_PACKAGES:
+            try:
+                shares.append(Path(get_package_share_directory(pkg)))
+            except PackageNotFoundError:
+                self.get_logger().warning(f"{pkg} is not installed; its topics cannot be recorded")
+        return shares
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recording or topic in self._skipped:
+                continue
+            if self._exclude and self._exclude.search(topic):
+                self._skipped.add(topic)
+                continue
+            if len(types) != 1 or not self.bag.knows(types[0]):
+                self.get_logger().warning(f"not recording {topic}: type {types} is unknown here")
+                self._skipped.add(topic)
+                continue
+            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offered:
+                continue  # only subscribers so far; look again when a publisher appears
+            self._subscribe(topic, types[0], offered)
+
+    def _subscribe(self, topic: str, type_name: str, offered: list[QoSProfile]) -> None:
+        self.bag.add_topic(topic, type_name, [to_bag_qos(p) for p in offered])
+
+        def write(data: bytes, topic: str = topic) -> None:
+            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+
+        self._recording[topic] = self.create_subscription(
+            message_class(type_name),
+            topic,
+            write,
+            subscription_qos(offered, self.depth),
+            raw=True,
+        )
+        self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def close(self) -> None:
+        self.bag.close()
+        total = sum(self.bag.counts.values())
+        self.get_logger().info(
+            f"closed {self.bag.path}: {total} messages on {len(self.bag.counts)} topics"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    return spin_node(Recorder, "recorder", __doc__, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""The one way every TaSPL executable runs its node: --help, spin, clean stop.
+
+SIGINT and SIGTERM stop the spin loop instead of tearing the context down at
+once, so a node gets to finish what it holds (drain queued messages, close a
+bag, save models, restore a terminal) before it exits.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+DRAIN_SECONDS = 0.3
+
+
+def wants_help(argv: Sequence[str]) -> bool:
+    return any(arg in ("-h", "--help") for arg in remove_ros_args(list(argv))[1:])
+
+
+def print_help(name: str, doc: str) -> None:
+    print(f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]\n")
+    print(doc.strip())
+    print(
+        f"\nParameters are ROS parameters; their defaults are in this package's config/{name}.yaml."
+    )
+
+
+def spin_node(
+    make_node: Callable[[], Node], name: str, doc: str, argv: Sequence[str] | None = None
+) -> int:
+    """Run `make_node()` until SIGINT/SIGTERM; then drain, call its `close()`, exit 0."""
+    argv = list(sys.argv if argv is None else argv)
+    if wants_help(argv):
+        print_help(name, doc)
+        return 0
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = False
+
+    def request_stop(signum: int, frame: object) -> None:
+        nonlocal stop
+        stop = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = make_node()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        deadline = time.monotonic() + DRAIN_SECONDS
+        while time.monotonic() < deadline and rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
+    except ExternalShutdownException:
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
