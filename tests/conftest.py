@@ -13,6 +13,9 @@ from tests.rosgraph import RosGraph, ros_graph
 # Nothing a test starts may discover, or be discovered by, anything off this machine.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The models are small: one thread per process is fastest, and keeps the
+# processes of a graph test from fighting over the two cores.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 @pytest.fixture

@@ -23,8 +23,11 @@ setup(
     entry_points={
         "console_scripts": [
             "dds_roundtrip = taspl_core.nodes.dds_roundtrip:main",
+            "cartesian_controller = taspl_core.nodes.cartesian_controller:main",
             "recorder = taspl_core.nodes.recorder:main",
             "bag_info = taspl_core.nodes.bag_info:main",
+            "bringup = taspl_core.nodes.bringup:main",
+            "bench = taspl_core.bench.cli:main",
         ],
     },
 )

@@ -1,0 +1,48 @@
+"""ros2 launch taspl_core taspl.launch.py task:=car_balance teacher:=oracle mode:=teach
+
+The same graph as the `bringup` command, from the same description
+(taspl_core.graph): every GraphOptions field is a launch argument. The
+keyboard teacher needs a terminal of its own, so it is not launched here:
+run `ros2 run taspl_teleop keyboard` in another terminal.
+"""
+
+from pathlib import Path
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from taspl_core.graph import GraphOptions, describe_graph
+
+
+def _nodes(context):
+    values = {name: LaunchConfiguration(name).perform(context) for name in GraphOptions.names()}
+    opts = GraphOptions.from_strings(values)
+    actions = []
+    for spec in describe_graph(opts, lambda pkg: Path(get_package_share_directory(pkg))):
+        if spec.interactive:
+            actions.append(
+                LogInfo(msg=f"run `ros2 run {spec.package} {spec.executable}` in its own terminal")
+            )
+            continue
+        actions.append(
+            Node(
+                package=spec.package,
+                executable=spec.executable,
+                name=spec.name,
+                arguments=list(spec.arguments),
+                parameters=[*(str(f) for f in spec.param_files), spec.parameters],
+                output="screen",
+            )
+        )
+    return actions
+
+
+def generate_launch_description():
+    arguments = [
+        DeclareLaunchArgument(name, default_value=value)
+        for name, value in GraphOptions().as_strings().items()
+    ]
+    return LaunchDescription([*arguments, OpaqueFunction(function=_nodes)])

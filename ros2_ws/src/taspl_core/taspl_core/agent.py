@@ -1,0 +1,224 @@
+"""A PILOTING agent that is stepped from outside, one control tick at a time.
+
+The benchmark loops in `taspl_core.algorithms` own their Gymnasium
+environment; a robot does not hand over its world like that. This agent is
+the same method (thesis Alg. 6 / appendix B Alg. 1) turned inside out for the
+learner node and for retraining from bags: each tick it is given the state
+(and the teacher's correction, if any) and returns the action, learning as it
+goes according to its mode.
+
+Modes:
+  explore           random actions; every transition trains f (the initial FDM phase)
+  teach             pi_o acts through the IIDM; a correction h gives o_hat = o + h * e_o,
+                    one immediate update of pi_o, and a batch update every T steps
+  execute           pi_o and f act, nothing learns, corrections are ignored
+  relearn_dynamics  pi_o frozen, corrections ignored; only f learns from what happens
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from taspl_core import checkpoints
+from taspl_core.buffers import demo_buffer, experience_buffer
+from taspl_core.config import NetConfig
+from taspl_core.iidm import IIDM
+from taspl_core.models import ForwardModel, TaskPolicy, Trainer, fdm_loss, policy_loss
+from taspl_core.task_spec import TaskSpec
+
+MODES = ("explore", "teach", "execute", "relearn_dynamics")
+POLICY_FILE = "policy.pt"
+DYNAMICS_FILE = "dynamics.pt"
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Learning settings of the agent; the learner node's YAML fills these."""
+
+    policy: NetConfig = field(default_factory=lambda: NetConfig((32, 32), 0.005, 32))
+    fdm: NetConfig = field(default_factory=lambda: NetConfig((32, 32), 0.0025, 32))
+    t_update: int = 10
+    policy_batch_updates: int = 5
+    fdm_updates_per_step: int = 1
+    online_fdm_in_teach: bool = True
+    buffer_demo: int = 4000
+    buffer_experience: int = 20000
+
+
+@dataclass
+class Decision:
+    action: int
+    o_des: np.ndarray
+    corrected: bool
+
+
+def check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
+    return mode
+
+
+class PilotingAgent:
+    def __init__(
+        self,
+        spec: TaskSpec,
+        state_scale: tuple[float, ...],
+        delta_scale: tuple[float, ...],
+        cfg: AgentConfig | None = None,
+        seed: int = 0,
+        mode: str = "explore",
+    ) -> None:
+        self.spec = spec
+        self.cfg = cfg or AgentConfig()
+        self.rng = np.random.default_rng(seed)
+        self.observed = np.asarray(spec.observed)
+        self.e_o = np.asarray(spec.e_o)
+        self.state_scale = tuple(state_scale)
+        self.delta_scale = tuple(delta_scale)
+        self.policy = TaskPolicy(
+            spec.obs_dim,
+            self.cfg.policy.layers,
+            [state_scale[i] for i in spec.observed],
+            spec.e_o,
+        )
+        self.fdm = self._new_fdm()
+        self.demos = demo_buffer(spec.obs_dim, self.cfg.buffer_demo)
+        self.experience = experience_buffer(spec.state_dim, self.cfg.buffer_experience)
+        self.policy_trainer = Trainer(self.policy, self.cfg.policy.lr)
+        self.mode = check_mode(mode)
+        self.steps = 0
+        self.corrections = 0
+        self.ignored_corrections = 0
+        self.fdm_loss = float("nan")
+        self.policy_loss = float("nan")
+        self._prev: tuple[np.ndarray, int] | None = None
+
+    def _new_fdm(self) -> ForwardModel:
+        self.fdm = ForwardModel(
+            self.spec.state_dim,
+            self.spec.num_actions,
+            self.cfg.fdm.layers,
+            self.state_scale,
+            self.delta_scale,
+        )
+        self.fdm_trainer = Trainer(self.fdm, self.cfg.fdm.lr)
+        self.iidm = IIDM(self.spec, self.fdm.predict_all)
+        return self.fdm
+
+    def set_mode(self, mode: str) -> None:
+        self.mode = check_mode(mode)
+
+    def reset_dynamics(self) -> None:
+        """Forget f and E: learn the dynamics of a changed world from scratch."""
+        self._new_fdm()
+        self.experience = experience_buffer(self.spec.state_dim, self.cfg.buffer_experience)
+
+    def end_episode(self) -> None:
+        """The next state is a reset, not the outcome of the last action."""
+        self._prev = None
+
+    def step(self, s: np.ndarray, h: np.ndarray | None = None) -> Decision:
+        s = np.asarray(s, dtype=np.float64)
+        self._learn_dynamics_from(s)
+        o = s[self.observed]
+        corrected = False
+        if self.mode == "explore":
+            action = int(self.rng.integers(self.spec.num_actions))
+            o_des = o.copy()
+        else:
+            o_des = self.policy.predict(o)
+            has_h = h is not None and bool(np.any(h))
+            if has_h and self.mode == "teach":
+                o_des = o + np.asarray(h) * self.e_o
+                self._immediate_update(o, o_des)
+                self.corrections += 1
+                corrected = True
+            elif has_h:
+                self.ignored_corrections += 1
+            action = self.iidm(s, o_des)
+        self.steps += 1
+        if self.mode == "teach" and self.steps % self.cfg.t_update == 0 and len(self.demos):
+            for _ in range(self.cfg.policy_batch_updates):
+                self.policy_loss = self.policy_trainer.step(
+                    policy_loss(self.policy, *self.demos.sample(self.cfg.policy.batch, self.rng))
+                )
+        self._prev = (s, action)
+        return Decision(action, o_des, corrected)
+
+    def _learns_dynamics(self) -> bool:
+        return self.mode in ("explore", "relearn_dynamics") or (
+            self.mode == "teach" and self.cfg.online_fdm_in_teach
+        )
+
+    def _learn_dynamics_from(self, s: np.ndarray) -> None:
+        if self._prev is None or not self._learns_dynamics():
+            return
+        s_prev, a_prev = self._prev
+        self.experience.add(s_prev, a_prev, s)
+        if len(self.experience) >= self.cfg.fdm.batch:
+            for _ in range(self.cfg.fdm_updates_per_step):
+                self.fit_dynamics_step()
+
+    def fit_dynamics_step(self) -> float:
+        s, a, s2 = self.experience.sample(self.cfg.fdm.batch, self.rng)
+        self.fdm_loss = self.fdm_trainer.step(fdm_loss(self.fdm, s, a, s2))
+        return self.fdm_loss
+
+    def _immediate_update(self, o: np.ndarray, o_hat: np.ndarray) -> None:
+        self.demos.add(o, o_hat)
+        o_b, t_b = self.demos.sample(self.cfg.policy.batch - 1, self.rng)
+        self.policy_loss = self.policy_trainer.step(
+            policy_loss(self.policy, np.vstack([o, o_b]), np.vstack([o_hat, t_b]))
+        )
+
+    def save(self, directory: Path, which: str = "both") -> list[Path]:
+        """Write policy.pt and/or dynamics.pt, each atomically (write, then rename)."""
+        directory = Path(directory)
+        saved = []
+        for _, model, name in self._models(which):
+            final = directory / name
+            tmp = final.with_suffix(".tmp")
+            checkpoints.save(tmp, model, self.spec.name, self.spec.state_names)
+            tmp.replace(final)
+            saved.append(final)
+        return saved
+
+    def load(self, directory: Path, which: str = "both") -> list[Path]:
+        """Load checkpoints checked against this task; on any error keep the current models."""
+        directory = Path(directory)
+        loaded = []
+        expected = {
+            "policy": {"obs_dim": self.spec.obs_dim},
+            "fdm": {"state_dim": self.spec.state_dim, "num_actions": self.spec.num_actions},
+        }
+        models = {}
+        for kind, _, name in self._models(which):
+            path = directory / name
+            model, meta = checkpoints.load(path, kind, **expected[kind])
+            if meta.get("task") and meta["task"] != self.spec.name:
+                raise ValueError(
+                    f"{path}: trained for task {meta['task']!r}, not {self.spec.name!r}"
+                )
+            models[kind] = model
+            loaded.append(path)
+        if "policy" in models:
+            self.policy = models["policy"]
+            self.policy_trainer = Trainer(self.policy, self.cfg.policy.lr)
+        if "fdm" in models:
+            self.fdm = models["fdm"]
+            self.fdm_trainer = Trainer(self.fdm, self.cfg.fdm.lr)
+            self.iidm = IIDM(self.spec, self.fdm.predict_all)
+        return loaded
+
+    def _models(self, which: str) -> list[tuple[str, object, str]]:
+        choices = {
+            "policy": [("policy", self.policy, POLICY_FILE)],
+            "dynamics": [("fdm", self.fdm, DYNAMICS_FILE)],
+        }
+        choices["both"] = choices["policy"] + choices["dynamics"]
+        if which not in choices:
+            raise ValueError(f"unknown model {which!r}; valid: {', '.join(choices)}")
+        return choices[which]

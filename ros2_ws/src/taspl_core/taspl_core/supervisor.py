@@ -1,0 +1,114 @@
+"""Run a described graph as processes: start, watch, stop all of it together.
+
+The pip world has no `ros2 launch`; this is its honest stand-in for the
+graphs of `taspl_core.graph`: every node is its own process, a node that dies
+is reported and takes the graph down with it (a half-running teaching loop
+would silently teach nothing), and Ctrl-C stops the nodes in reverse start
+order with SIGINT so they close bags, save models and restore the terminal.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from contextlib import suppress
+from dataclasses import dataclass
+from pathlib import Path
+
+from taspl_core.graph import NodeSpec, params_yaml
+
+STOP_TIMEOUT_S = 15.0
+
+
+@dataclass
+class Running:
+    spec: NodeSpec
+    popen: subprocess.Popen
+
+
+def node_command(spec: NodeSpec, executable: Path, params_dir: Path) -> list[str]:
+    """The command line `ros2 run` would build: files first, then the overrides."""
+    cmd = [str(executable), *spec.arguments, "--ros-args", "-r", f"__node:={spec.name}"]
+    for path in spec.param_files:
+        cmd += ["--params-file", str(path)]
+    if spec.parameters:
+        override = params_dir / f"{spec.name}.yaml"
+        override.write_text(params_yaml(spec.name, spec.parameters))
+        cmd += ["--params-file", str(override)]
+    return cmd
+
+
+class Supervisor:
+    """Owns the processes of one graph."""
+
+    def __init__(
+        self,
+        resolve: Callable[[NodeSpec], Path],
+        env: dict[str, str] | None = None,
+        log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
+    ) -> None:
+        self.resolve = resolve
+        self.env = dict(os.environ if env is None else env)
+        self.log = log
+        self.running: list[Running] = []
+        self.params_dir = Path(tempfile.mkdtemp(prefix="taspl_params_"))
+        self._stop_requested = False
+
+    def start(self, specs: Sequence[NodeSpec]) -> None:
+        for spec in specs:
+            cmd = node_command(spec, self.resolve(spec), self.params_dir)
+            popen = subprocess.Popen(
+                cmd,
+                env=self.env,
+                # Only the interactive node (the keyboard) gets the terminal.
+                stdin=None if spec.interactive else subprocess.DEVNULL,
+                start_new_session=not spec.interactive,
+            )
+            self.running.append(Running(spec, popen))
+            self.log(f"[bringup] started {spec.executable} as {spec.name} (pid {popen.pid})")
+
+    def request_stop(self, *_: object) -> None:
+        self._stop_requested = True
+
+    def wait(self, until: Callable[[], bool] = lambda: False, poll_s: float = 0.1) -> int:
+        """Block until Ctrl-C, `until()` or a node's exit; then stop the rest.
+
+        Returns 0 for a requested stop, else the exit status of the first node
+        that ended (0 when it finished its job, like a learner after its last
+        episode).
+        """
+        status = 0
+        while not self._stop_requested and not until():
+            dead = [r for r in self.running if r.popen.poll() is not None]
+            if dead:
+                first = dead[0]
+                status = first.popen.returncode
+                verdict = "finished" if status == 0 else f"died with status {status}"
+                self.log(f"[bringup] {first.spec.name} {verdict}; stopping the whole graph")
+                break
+            time.sleep(poll_s)
+        self.stop()
+        return status
+
+    def stop(self) -> None:
+        for r in reversed(self.running):
+            if r.popen.poll() is None:
+                with suppress(ProcessLookupError):
+                    if r.spec.interactive:
+                        r.popen.send_signal(signal.SIGINT)
+                    else:
+                        os.killpg(r.popen.pid, signal.SIGINT)
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        for r in reversed(self.running):
+            try:
+                r.popen.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.log(f"[bringup] {r.spec.name} did not stop on SIGINT; killing it")
+                with suppress(ProcessLookupError):
+                    os.killpg(r.popen.pid, signal.SIGKILL)
+                r.popen.wait(5)

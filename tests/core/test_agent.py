@@ -1,0 +1,141 @@
+"""The step-wise PILOTING agent used by the learner node and by retraining."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from taspl_core.agent import AgentConfig, PilotingAgent
+from taspl_core.task_spec import TaskSpec
+
+# A cart on a line: s = [x, v], actions push left / nothing / right.
+SPEC = TaskSpec(
+    name="toy_cart",
+    state_names=("x", "v"),
+    observed=(0, 1),
+    num_actions=3,
+    e_o=(0.05, 0.05),
+    weights=(1.0, 1.0),
+)
+DT = 0.1
+
+
+def physics(s: np.ndarray, a: int) -> np.ndarray:
+    x, v = s
+    v = 0.95 * v + (a - 1) * 0.05
+    return np.array([x + DT * v, v])
+
+
+def new_agent(seed: int = 0, mode: str = "explore") -> PilotingAgent:
+    torch.manual_seed(seed)
+    return PilotingAgent(SPEC, (1.0, 0.5), (0.02, 0.05), AgentConfig(), seed=seed, mode=mode)
+
+
+def explore(agent: PilotingAgent, steps: int, seed: int = 0) -> None:
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(-0.5, 0.5, 2)
+    for t in range(steps):
+        s = physics(s, agent.step(s).action)
+        if t % 100 == 99:
+            agent.end_episode()
+            s = rng.uniform(-0.5, 0.5, 2)
+
+
+def test_explore_learns_dynamics_that_pick_the_right_push() -> None:
+    agent = new_agent()
+    explore(agent, 1500)
+    s = np.array([0.0, 0.0])
+    for a in range(3):
+        predicted = agent.fdm.predict_all(s)[a]
+        np.testing.assert_allclose(predicted, physics(s, a), atol=0.01)
+    agent.set_mode("execute")
+    # A desired velocity to the right needs the right push, to the left the left one.
+    assert agent.iidm(s, np.array([0.0, 0.05])) == 2
+    assert agent.iidm(s, np.array([0.0, -0.05])) == 0
+
+
+def test_correction_updates_policy_at_once_and_is_counted() -> None:
+    agent = new_agent(mode="teach")
+    o = np.array([0.2, 0.0])
+    before = agent.policy.predict(o).copy()
+    decision = agent.step(o, h=np.array([-1, 0]))
+    assert decision.corrected
+    np.testing.assert_allclose(decision.o_des, o + np.array([-0.05, 0.0]))
+    after = agent.policy.predict(o)
+    assert after[0] < before[0]
+    assert agent.corrections == 1 and agent.ignored_corrections == 0
+
+
+def test_relearn_dynamics_freezes_policy_and_ignores_corrections() -> None:
+    agent = new_agent(mode="relearn_dynamics")
+    policy_before = [p.detach().clone() for p in agent.policy.parameters()]
+    fdm_before = [p.detach().clone() for p in agent.fdm.parameters()]
+    s = np.array([0.1, 0.0])
+    for _ in range(100):
+        s = physics(s, agent.step(s, h=np.array([1, 1])).action)
+    assert agent.corrections == 0 and agent.ignored_corrections == 100
+    assert all(
+        torch.equal(a, b) for a, b in zip(policy_before, agent.policy.parameters(), strict=True)
+    )
+    assert not all(
+        torch.equal(a, b) for a, b in zip(fdm_before, agent.fdm.parameters(), strict=True)
+    )
+
+
+def test_teaching_a_toy_task_from_corrections() -> None:
+    """A teacher that says 'towards the centre, and slow down' teaches pi_o to centre the cart."""
+    agent = new_agent(seed=1)
+    explore(agent, 1500)
+    agent.set_mode("teach")
+    rng = np.random.default_rng(1)
+
+    def teacher(s: np.ndarray) -> np.ndarray:
+        x, v = s
+        desired_v = -0.5 * x
+        return np.array([0, np.sign(desired_v - v) if abs(desired_v - v) > 0.01 else 0])
+
+    for _ in range(6):
+        s = rng.uniform(-0.5, 0.5, 2)
+        for _ in range(100):
+            s = physics(s, agent.step(s, teacher(s)).action)
+        agent.end_episode()
+    agent.set_mode("execute")
+    finals = []
+    for _ in range(5):
+        s = rng.uniform(-0.5, 0.5, 2)
+        for _ in range(150):
+            s = physics(s, agent.step(s).action)
+        finals.append(abs(s[0]))
+    assert max(finals) < 0.1, finals
+
+
+def test_checkpoints_round_trip_and_refuse_the_wrong_task(tmp_path: Path) -> None:
+    agent = new_agent()
+    explore(agent, 200)
+    agent.save(tmp_path)
+    fresh = new_agent(seed=5)
+    fresh.load(tmp_path)
+    s = np.array([0.3, -0.1])
+    np.testing.assert_allclose(fresh.fdm.predict_all(s), agent.fdm.predict_all(s))
+    np.testing.assert_allclose(fresh.policy.predict(s), agent.policy.predict(s))
+
+    other = TaskSpec("other", ("a", "b", "c"), (0,), 3, (0.1,), (1.0, 0.0, 0.0), lambda s: s[1:])
+    wrong = PilotingAgent(other, (1, 1, 1), (1, 1, 1))
+    kept = wrong.fdm
+    with pytest.raises(ValueError, match="state_dim is 2, this task needs 3"):
+        wrong.load(tmp_path, "dynamics")
+    assert wrong.fdm is kept
+
+    (tmp_path / "policy.pt").write_bytes(b"not a checkpoint")
+    kept_policy = fresh.policy
+    with pytest.raises(Exception):  # noqa: B017 - torch raises its own unpickling errors
+        fresh.load(tmp_path, "both")
+    assert fresh.policy is kept_policy
+
+
+def test_unknown_mode_lists_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match="valid: explore, teach, execute, relearn_dynamics"):
+        new_agent().set_mode("dance")
