@@ -18,6 +18,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 
 MESSAGE_TYPES = (Correction, TaskState, StepCommand, LearnerStatus)
