@@ -142,9 +142,7 @@ class PilotingAgent:
         self.steps += 1
         if self.mode == "teach" and self.steps % self.cfg.t_update == 0 and len(self.demos):
             for _ in range(self.cfg.policy_batch_updates):
-                self.policy_loss = self.policy_trainer.step(
-                    policy_loss(self.policy, *self.demos.sample(self.cfg.policy.batch, self.rng))
-                )
+                self.fit_policy_step()
         self._prev = (s, action)
         return Decision(action, o_des, corrected)
 
@@ -166,6 +164,12 @@ class PilotingAgent:
         s, a, s2 = self.experience.sample(self.cfg.fdm.batch, self.rng)
         self.fdm_loss = self.fdm_trainer.step(fdm_loss(self.fdm, s, a, s2))
         return self.fdm_loss
+
+    def fit_policy_step(self) -> float:
+        """One batch update of pi_o on D (the every-T-steps update of Alg. 6)."""
+        batch = self.demos.sample(self.cfg.policy.batch, self.rng)
+        self.policy_loss = self.policy_trainer.step(policy_loss(self.policy, *batch))
+        return self.policy_loss
 
     def _immediate_update(self, o: np.ndarray, o_hat: np.ndarray) -> None:
         self.demos.add(o, o_hat)

@@ -1,0 +1,127 @@
+"""Retraining from recorded bags: D and E rebuilt from the topics, models fitted again.
+
+A teaching run's bag holds everything PILOTING learned from:
+- D, pairs (o, o_hat = o + h * e_o): each nonzero correction the learner
+  applied (/taspl/correction_applied, stamped like the state it corrected)
+  with the TaskState of that stamp;
+- E, triplets (s, a, s'): each StepCommand (stamped like its state), that
+  state, and the next state of the same episode (episodes are told apart by
+  the LearnerStatus the learner stamps like each state).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from taspl_core.agent import PilotingAgent
+from taspl_core.bags import bag_topics, read_messages
+
+STATE = "/taspl/state"
+STEP = "/taspl/step"
+APPLIED = "/taspl/correction_applied"
+STATUS = "/taspl/status"
+NEEDED = {"policy": (STATE, APPLIED), "dynamics": (STATE, STEP, STATUS)}
+
+
+@dataclass
+class BagData:
+    pairs: tuple[np.ndarray, np.ndarray]
+    triplets: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def check_topics(bags: Iterable[Path], which: str) -> None:
+    """Raise ValueError naming each needed topic a bag lacks."""
+    needed = NEEDED["policy"] + NEEDED["dynamics"] if which == "both" else NEEDED[which]
+    for bag in bags:
+        missing = sorted(set(needed) - set(bag_topics(bag)))
+        if missing:
+            raise ValueError(f"{bag} lacks {', '.join(missing)}, needed to retrain {which}")
+
+
+def _key(header) -> tuple[int, int]:
+    return (header.stamp.sec, header.stamp.nanosec)
+
+
+def extract(bags: Iterable[Path], agent: PilotingAgent, typestore) -> BagData:
+    """D and E of the agent's task from the bags, checked against its TaskSpec."""
+    spec = agent.spec
+    observed = np.asarray(spec.observed)
+    e_o = np.asarray(spec.e_o)
+    o_list, o_hat_list, s_list, a_list, s2_list = [], [], [], [], []
+    for bag in bags:
+        states: dict[tuple[int, int], np.ndarray] = {}
+        episode_of: dict[tuple[int, int], int] = {}
+        actions: dict[tuple[int, int], int] = {}
+        applied: dict[tuple[int, int], np.ndarray] = {}
+        for topic, _, msg in read_messages([bag], [STATE, STEP, APPLIED, STATUS], typestore):
+            key = _key(msg.header)
+            if topic == STATE:
+                s = np.asarray(msg.s, dtype=float)
+                if s.shape == (spec.state_dim,) and np.all(np.isfinite(s)):
+                    states[key] = s
+            elif topic == STEP:
+                actions[key] = int(msg.action)
+            elif topic == APPLIED:
+                applied[key] = np.asarray(msg.h, dtype=float)
+            else:
+                episode_of[key] = int(msg.episode)
+        for key, h in applied.items():
+            if key in states and h.shape == e_o.shape and h.any():
+                o = states[key][observed]
+                o_list.append(o)
+                o_hat_list.append(o + h * e_o)
+        ordered = sorted(states)
+        for key, nxt in itertools.pairwise(ordered):
+            if key in actions and key in episode_of and episode_of.get(nxt) == episode_of[key]:
+                s_list.append(states[key])
+                a_list.append(actions[key])
+                s2_list.append(states[nxt])
+    return BagData(
+        (_stack(o_list, spec.obs_dim), _stack(o_hat_list, spec.obs_dim)),
+        (
+            _stack(s_list, spec.state_dim),
+            np.asarray(a_list, dtype=np.int64),
+            _stack(s2_list, spec.state_dim),
+        ),
+    )
+
+
+def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:
+    return np.stack(rows) if rows else np.zeros((0, dim))
+
+
+def retrain(
+    agent: PilotingAgent,
+    data: BagData,
+    which: str,
+    policy_updates: int,
+    fdm_updates: int,
+    progress: bool = True,
+) -> dict[str, float]:
+    """Fill the agent's D and/or E from `data` and fit the models on them."""
+    result: dict[str, float] = {}
+    if which in ("policy", "both"):
+        o, o_hat = data.pairs
+        if not len(o):
+            raise ValueError("the bags hold no applied corrections: nothing to learn pi_o from")
+        for row in zip(o, o_hat, strict=True):
+            agent.demos.add(*row)
+        for _ in tqdm(range(policy_updates), desc="pi_o", unit="update", disable=not progress):
+            agent.fit_policy_step()
+        result |= {"pairs": len(o), "policy_loss": agent.policy_loss}
+    if which in ("dynamics", "both"):
+        s, a, s2 = data.triplets
+        if not len(s):
+            raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
+        for row in zip(s, a, s2, strict=True):
+            agent.experience.add(*row)
+        for _ in tqdm(range(fdm_updates), desc="f", unit="update", disable=not progress):
+            agent.fit_dynamics_step()
+        result |= {"triplets": len(s), "fdm_loss": agent.fdm_loss}
+    return result
