@@ -27,6 +27,8 @@ setup(
             "recorder = taspl_core.nodes.recorder:main",
             "bag_info = taspl_core.nodes.bag_info:main",
             "bringup = taspl_core.nodes.bringup:main",
+            "learner = taspl_core.nodes.learner:main",
+            "retrain = taspl_core.nodes.retrain:main",
             "bench = taspl_core.bench.cli:main",
         ],
     },

@@ -17,8 +17,10 @@ Modes:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +48,30 @@ class AgentConfig:
     online_fdm_in_teach: bool = True
     buffer_demo: int = 4000
     buffer_experience: int = 20000
+
+
+def agent_config_from(params: Mapping[str, Any]) -> AgentConfig:
+    """An AgentConfig from the learner's flat parameters; those missing keep their defaults."""
+    d = AgentConfig()
+    get = params.get
+    return AgentConfig(
+        policy=NetConfig(
+            tuple(get("policy_layers", d.policy.layers)),
+            get("policy_lr", d.policy.lr),
+            get("policy_batch", d.policy.batch),
+        ),
+        fdm=NetConfig(
+            tuple(get("fdm_layers", d.fdm.layers)),
+            get("fdm_lr", d.fdm.lr),
+            get("fdm_batch", d.fdm.batch),
+        ),
+        t_update=get("t_update", d.t_update),
+        policy_batch_updates=get("policy_batch_updates", d.policy_batch_updates),
+        fdm_updates_per_step=get("fdm_updates_per_step", d.fdm_updates_per_step),
+        online_fdm_in_teach=get("online_fdm_in_teach", d.online_fdm_in_teach),
+        buffer_demo=get("buffer_demo", d.buffer_demo),
+        buffer_experience=get("buffer_experience", d.buffer_experience),
+    )
 
 
 @dataclass

@@ -16,7 +16,6 @@ Services: ~/set_mode (taspl_msgs/SetMode), ~/save_models and ~/load_models
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,11 +24,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
 
-from taspl_core.agent import MODES, AgentConfig, PilotingAgent, check_mode
-from taspl_core.config import NetConfig
+from taspl_core.agent import MODES, AgentConfig, PilotingAgent, agent_config_from, check_mode
 from taspl_core.episodes import Episode, EpisodeLog
 from taspl_core.nodes.runner import spin_node
-from taspl_core.tasks import TASKS, make_task
+from taspl_core.tasks import make_task, task_names
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, ResetEpisode, SetMode
 
@@ -46,8 +44,9 @@ class Learner(Node):
     def __init__(self) -> None:
         super().__init__("learner")
         p = self._declare_parameters()
-        self.task = make_task(p["task"])
+        self.task = make_task(p["task"], p["variant"])
         spec = self.task.spec
+        self.metric = getattr(self.task, "episode_metric", None)
         self.lockstep = p["lockstep"]
         self.wait_for_teacher = p["wait_for_teacher"]
         self.teacher_timeout = p["teacher_timeout"]
@@ -66,9 +65,9 @@ class Learner(Node):
 
         self.agent = PilotingAgent(
             spec,
-            self.task.state_scale,
-            self.task.delta_scale,
-            self._agent_config(p),
+            self._per_dim(p, "state_scale"),
+            self._per_dim(p, "delta_scale"),
+            agent_config_from(p),
             seed=self.seed,
             mode="explore" if self.explore_steps > 0 else self.target_mode,
         )
@@ -112,7 +111,10 @@ class Learner(Node):
     def _declare_parameters(self) -> dict:
         defaults = AgentConfig()
         spec = {
-            "task": ("car_balance", f"the task: {', '.join(TASKS)}"),
+            "task": ("car_balance", f"the task: {', '.join(task_names())}"),
+            "variant": ("nominal", "the task variant the robot is in (the IIDM's n(s) may use it)"),
+            "state_scale": ([1.0], "per state dim: the inputs of pi_o and f are s / state_scale"),
+            "delta_scale": ([1.0], "per state dim: f predicts (s' - s) / delta_scale"),
             "mode": ("teach", f"mode after the explore phase: {', '.join(MODES)}"),
             "explore_steps": (500, "N_e: random steps that seed f before `mode` starts (0: none)"),
             "explore_fit_updates": (1000, "extra f updates on E when the explore phase ends"),
@@ -153,19 +155,14 @@ class Learner(Node):
             for name, (default, text) in spec.items()
         }
 
-    @staticmethod
-    def _agent_config(p: dict) -> AgentConfig:
-        return replace(
-            AgentConfig(),
-            policy=NetConfig(tuple(p["policy_layers"]), p["policy_lr"], p["policy_batch"]),
-            fdm=NetConfig(tuple(p["fdm_layers"]), p["fdm_lr"], p["fdm_batch"]),
-            t_update=p["t_update"],
-            policy_batch_updates=p["policy_batch_updates"],
-            fdm_updates_per_step=p["fdm_updates_per_step"],
-            online_fdm_in_teach=p["online_fdm_in_teach"],
-            buffer_demo=p["buffer_demo"],
-            buffer_experience=p["buffer_experience"],
-        )
+    def _per_dim(self, p: dict, name: str) -> tuple[float, ...]:
+        values = tuple(float(v) for v in p[name])
+        if len(values) != self.task.spec.state_dim or not all(v > 0 for v in values):
+            raise ValueError(
+                f"{name} needs {self.task.spec.state_dim} positive values for "
+                f"{list(self.task.spec.state_names)}, got {list(values)}"
+            )
+        return values
 
     def _reject(self, what: str) -> None:
         self.rejected += 1
@@ -309,7 +306,7 @@ class Learner(Node):
             self.max_steps,
             self.task.reward,
             self.task.success,
-            self.task.episode_metric,
+            self.metric,
         )
 
     def _end_episode(self) -> None:

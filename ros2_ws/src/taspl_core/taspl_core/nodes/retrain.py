@@ -1,0 +1,82 @@
+"""retrain: bags of a teaching run -> pi_o and/or f -> checkpoints the learner loads.
+
+    retrain BAG [BAG ...] --task car_balance --which both --out checkpoints/retrained
+
+The bags must hold /taspl/state, and /taspl/correction_applied for pi_o, or
+/taspl/step and /taspl/status for f (the recorder captures all of them).
+Network sizes and learning rates come from the learner's parameter files
+(config/learner.yaml, config/learner_<task>.yaml), so a retrained model is
+the one the learner would have built.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import torch
+import yaml
+from ament_index_python.packages import get_package_share_directory
+
+from taspl_core.agent import PilotingAgent, agent_config_from
+from taspl_core.nodes.bag_info import project_typestore
+from taspl_core.retrain import check_topics, extract, retrain
+from taspl_core.tasks import make_task
+
+
+def learner_parameters(task: str) -> dict:
+    """The learner's parameters for `task`, merged from its YAML files as a launch would."""
+    config = Path(get_package_share_directory("taspl_core")) / "config"
+    params: dict = {}
+    for name in ("learner.yaml", f"learner_{task}.yaml"):
+        path = config / name
+        if path.exists():
+            params |= yaml.safe_load(path.read_text())["learner"]["ros__parameters"]
+    return params
+
+
+def agent_for(task_name: str, variant: str, seed: int) -> PilotingAgent:
+    task = make_task(task_name, variant)
+    p = learner_parameters(task_name)
+    dims = task.spec.state_dim
+    scale = tuple(p.get("state_scale", [1.0] * dims))
+    delta = tuple(p.get("delta_scale", [1.0] * dims))
+    return PilotingAgent(task.spec, scale, delta, agent_config_from(p), seed=seed)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="retrain", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("bags", nargs="+", type=Path, help="bag folders of teaching runs")
+    parser.add_argument("--task", required=True, help="task the bags were recorded in")
+    parser.add_argument("--variant", default="nominal", help="variant the bags were recorded in")
+    parser.add_argument("--which", choices=("policy", "dynamics", "both"), default="both")
+    parser.add_argument(
+        "--out", type=Path, required=True, help="folder for policy.pt / dynamics.pt"
+    )
+    parser.add_argument("--policy-updates", type=int, default=3000, help="batch updates of pi_o")
+    parser.add_argument("--fdm-updates", type=int, default=5000, help="batch updates of f")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    torch.manual_seed(args.seed)
+    try:
+        agent = agent_for(args.task, args.variant, args.seed)
+        check_topics(args.bags, args.which)
+        data = extract(args.bags, agent, project_typestore())
+        result = retrain(agent, data, args.which, args.policy_updates, args.fdm_updates)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.exit(1, f"retrain: {exc}\n")
+    saved = agent.save(args.out, args.which)
+    summary = ", ".join(
+        f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in result.items()
+    )
+    print(f"retrained from {len(args.bags)} bag(s): {summary}")
+    print("wrote " + ", ".join(str(p) for p in saved))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

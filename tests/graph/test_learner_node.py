@@ -1,0 +1,153 @@
+"""The learner node over DDS: lockstep pairing with the teacher, bad input, services."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+from ament_index_python.packages import get_package_share_directory
+from builtin_interfaces.msg import Time
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+
+from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
+from taspl_msgs.srv import ModelIO, SetMode
+
+pytestmark = pytest.mark.graph
+CONFIG = Path(get_package_share_directory("taspl_core")) / "config"
+NAMES = ["x", "xdot", "theta", "thetadot"]
+
+
+def state(sec: int, s=(0.2, 0.0, 0.0, 0.0), names=NAMES) -> TaskState:
+    return TaskState(header=Header(stamp=Time(sec=sec)), s=list(s), names=names, observed=[0, 1])
+
+
+def correction(sec: int, h) -> Correction:
+    return Correction(header=Header(stamp=Time(sec=sec)), h=list(h), source="test")
+
+
+def call(graph, srv_type, name: str, request, timeout: float = 20.0):
+    client = graph.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
+    future = client.call_async(request)
+    graph.wait_until(future.done, timeout, f"reply of {name}")
+    return future.result()
+
+
+@pytest.fixture
+def learner(graph, tmp_path: Path):
+    proc = graph.spawn(
+        [
+            "learner",
+            "--ros-args",
+            "--params-file",
+            str(CONFIG / "learner.yaml"),
+            "--params-file",
+            str(CONFIG / "learner_car_balance.yaml"),
+            "-p",
+            "reset_service:=''",
+            "-p",
+            "explore_steps:=0",
+            "-p",
+            "wait_for_teacher:=true",
+            "-p",
+            "teacher_timeout:=1.0",
+            "-p",
+            f"checkpoint_dir:={tmp_path / 'ckpt'}",
+        ]
+    )
+    proc.wait_for_log("learner ready")
+    return proc
+
+
+def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_path: Path) -> None:
+    states = graph.publisher(TaskState, "/taspl/state")
+    corrections = graph.publisher(Correction, "/taspl/correction")
+    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    with (
+        graph.subscription(StepCommand, "/taspl/step") as steps,
+        graph.subscription(Correction, "/taspl/correction_applied") as applied,
+        graph.subscription(LearnerStatus, "/taspl/status") as status,
+    ):
+        graph.wait_for_subscribers(states)
+        graph.wait_for_subscribers(corrections)
+        graph.wait_until(lambda: graph.node.count_publishers("/taspl/step") > 0, 20, "step pub")
+        states.publish(state(10))
+        time.sleep(0.4)
+        assert steps == [], "acted before the teacher answered"
+        corrections.publish(correction(10, [1, 0]))
+        graph.wait_until(lambda: len(steps) == 1, 10, "the step of tick 10")
+        assert steps[0].header.stamp.sec == 10
+        graph.wait_until(lambda: len(applied) == 1, 10, "the applied correction")
+        assert list(applied[0].h) == [1, 0] and applied[0].source == "test"
+
+        # A correction that arrives first is kept until its state comes.
+        corrections.publish(correction(11, [0, 0]))
+        time.sleep(0.2)
+        states.publish(state(11))
+        graph.wait_until(lambda: len(steps) == 2, 10, "the step of tick 11")
+
+        # No correction at all: the learner acts after teacher_timeout.
+        states.publish(state(12))
+        start = time.monotonic()
+        graph.wait_until(lambda: len(steps) == 3, 10, "the step of tick 12")
+        assert time.monotonic() - start >= 0.9
+
+        graph.wait_until(lambda: status and status[-1].step == 3, 10, "status")
+        assert status[-1].mode == "teach" and status[-1].rejected == 0
+        assert all(0 <= s.action < 5 for s in steps)
+        assert all(s.delta.x == 0.0 and s.delta.y == 0.0 for s in steps)
+
+
+def test_bad_input_is_rejected_and_counted(graph, learner) -> None:
+    states = graph.publisher(TaskState, "/taspl/state")
+    corrections = graph.publisher(Correction, "/taspl/correction")
+    call(graph, Trigger, "/learner/next_episode", Trigger.Request())
+    with (
+        graph.subscription(StepCommand, "/taspl/step") as steps,
+        graph.subscription(LearnerStatus, "/taspl/status") as status,
+    ):
+        graph.wait_for_subscribers(states)
+        graph.wait_for_subscribers(corrections)
+        states.publish(state(20, s=(math.nan, 0.0, 0.0, 0.0)))
+        states.publish(state(21, s=(0.1, 0.0)))
+        states.publish(state(22, names=["a", "b", "c", "d"]))
+        corrections.publish(correction(23, [2, 0]))
+        corrections.publish(correction(23, [1, 0, 1]))
+        states.publish(state(24))
+        corrections.publish(correction(24, [0, -1]))
+        graph.wait_until(lambda: len(steps) == 1, 10, "the one good tick")
+        graph.wait_until(lambda: status and status[-1].rejected == 5, 10, "5 rejections counted")
+    assert steps[0].header.stamp.sec == 24
+    assert learner.alive()
+    assert "rejected TaskState with NaN/inf" in learner.log()
+
+
+def test_services_switch_mode_and_guard_models(graph, learner, tmp_path: Path) -> None:
+    bad = call(graph, SetMode, "/learner/set_mode", SetMode.Request(mode="dance"))
+    assert not bad.success and "valid: explore, teach, execute, relearn_dynamics" in bad.message
+    assert call(graph, SetMode, "/learner/set_mode", SetMode.Request(mode="execute")).success
+
+    saved = call(graph, ModelIO, "/learner/save_models", ModelIO.Request(path="", which="both"))
+    assert saved.success, saved.message
+    ckpt = tmp_path / "ckpt"
+    assert (ckpt / "policy.pt").exists() and (ckpt / "dynamics.pt").exists()
+
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "policy.pt").write_bytes(b"\x00garbage")
+    failed = call(
+        graph,
+        ModelIO,
+        "/learner/load_models",
+        ModelIO.Request(path=str(tmp_path / "broken"), which="policy"),
+    )
+    assert not failed.success and "current models kept" in failed.message
+    assert call(
+        graph, ModelIO, "/learner/load_models", ModelIO.Request(path="", which="both")
+    ).success
+    assert learner.alive()
+
+    assert learner.stop() == 0
+    assert "saved" in learner.log()
