@@ -95,3 +95,17 @@ def test_launch_file_reads_the_same_description() -> None:
     assert {"GraphOptions", "describe_graph"} <= imported
     functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     assert "generate_launch_description" in functions
+
+
+def test_learner_options_pass_through(tmp_path: Path) -> None:
+    opts = GraphOptions(mode="relearn_dynamics", teacher="none", load="policy", episodes=3)
+    specs = describe_graph(opts, share(tmp_path), task_control_rate=5.0)
+    learner = specs[-1].parameters
+    assert learner["load"] is True and learner["load_which"] == "policy"
+    assert learner["max_episodes"] == 3 and "explore_steps" not in learner
+    assert learner["control_rate"] == 5.0
+    assert specs[0].parameters["control_period_s"] == pytest.approx(0.2)
+    fast = describe_graph(GraphOptions(control_rate=20.0, explore_steps=0), share(tmp_path), 5.0)
+    assert fast[-1].parameters["control_rate"] == 20.0 and fast[-1].parameters["explore_steps"] == 0
+    with pytest.raises(ValueError, match="valid: policy, dynamics, both"):
+        GraphOptions(load="everything")

@@ -39,16 +39,28 @@ def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=())
     for episode in range(episodes):
         s = rng.uniform(-0.5, 0.5, 2)
         for _ in range(steps):
-            stamp = t["builtin_interfaces/msg/Time"](sec=tick // 20, nanosec=(tick % 20) * 50_000_000)
+            stamp = t["builtin_interfaces/msg/Time"](
+                sec=tick // 20, nanosec=(tick % 20) * 50_000_000
+            )
             header = t["std_msgs/msg/Header"](stamp=stamp, frame_id="")
-            write("/taspl/state", t["taspl_msgs/msg/TaskState"](header, s, ["x", "v"], np.array([0, 1], np.uint8)))
-            write("/taspl/status", t["taspl_msgs/msg/LearnerStatus"](header, "teach", episode, tick, 0.0, 0.0, 0.0, 0.0, 0))
+            write(
+                "/taspl/state",
+                t["taspl_msgs/msg/TaskState"](header, s, ["x", "v"], np.array([0, 1], np.uint8)),
+            )
+            write(
+                "/taspl/status",
+                t["taspl_msgs/msg/LearnerStatus"](
+                    header, "teach", episode, tick, 0.0, 0.0, 0.0, 0.0, 0
+                ),
+            )
             a = int(rng.integers(3))
             vec = t["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)
             write("/taspl/step", t["taspl_msgs/msg/StepCommand"](header, a, vec))
             if tick % 5 == 0:
                 h = np.array([0, -np.sign(s[0])], dtype=np.int8)
-                write("/taspl/correction_applied", t["taspl_msgs/msg/Correction"](header, h, "oracle"))
+                write(
+                    "/taspl/correction_applied", t["taspl_msgs/msg/Correction"](header, h, "oracle")
+                )
                 corrections += 1
             s = physics(s, a)
             tick += 1
@@ -87,5 +99,7 @@ def test_retrained_dynamics_predict_the_recorded_physics(tmp_path: Path) -> None
 def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:
     write_teaching_bag(tmp_path / "bag", episodes=1, skip={"/taspl/step", "/taspl/status"})
     check_topics([tmp_path / "bag"], "policy")
-    with pytest.raises(ValueError, match="lacks /taspl/status, /taspl/step, needed to retrain dynamics"):
+    with pytest.raises(
+        ValueError, match="lacks /taspl/status, /taspl/step, needed to retrain dynamics"
+    ):
         check_topics([tmp_path / "bag"], "dynamics")

@@ -15,13 +15,15 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from taspl_core.graph import GraphOptions, describe_graph
+from taspl_core.tasks import make_task
 
 
 def _nodes(context):
     values = {name: LaunchConfiguration(name).perform(context) for name in GraphOptions.names()}
     opts = GraphOptions.from_strings(values)
     actions = []
-    for spec in describe_graph(opts, lambda pkg: Path(get_package_share_directory(pkg))):
+    share = lambda pkg: Path(get_package_share_directory(pkg))  # noqa: E731
+    for spec in describe_graph(opts, share, make_task(opts.task).control_rate):
         if spec.interactive:
             actions.append(
                 LogInfo(msg=f"run `ros2 run {spec.package} {spec.executable}` in its own terminal")

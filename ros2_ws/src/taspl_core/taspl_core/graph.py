@@ -39,9 +39,15 @@ class GraphOptions:
     record: bool = False
     bag: str = ""
     seed: int = 0
-    control_rate: float = 20.0
+    control_rate: float = 0.0
+    """Hz; 0 takes the task's own (its `control_rate`)."""
     checkpoint_dir: str = "checkpoints"
-    load: bool = False
+    load: str = ""
+    """Models to load from checkpoint_dir at start: policy, dynamics, both, or '' for none."""
+    episodes: int = 0
+    """The learner stops the graph after this many episodes; 0 runs until Ctrl-C."""
+    explore_steps: int = -1
+    """Random steps that seed f before `mode` starts; -1 keeps the learner's configured N_e."""
 
     def __post_init__(self) -> None:
         _choose("task", self.task, TASKS)
@@ -51,8 +57,12 @@ class GraphOptions:
         _choose("robot", self.robot, ROBOTS)
         if self.robot == "real" and self.lockstep:
             raise ValueError("lockstep needs the simulator: a real robot runs in real time")
-        if self.control_rate <= 0:
-            raise ValueError(f"control_rate must be > 0, got {self.control_rate}")
+        if self.control_rate < 0:
+            raise ValueError(
+                f"control_rate must be >= 0 (0: the task's own), got {self.control_rate}"
+            )
+        if self.load not in ("", "policy", "dynamics", "both"):
+            raise ValueError(f"unknown load {self.load!r}; valid: policy, dynamics, both or ''")
 
     @classmethod
     def names(cls) -> list[str]:
@@ -99,14 +109,18 @@ class NodeSpec:
     arguments: tuple[str, ...] = ()
 
 
-def describe_graph(opts: GraphOptions, share_dir: Callable[[str], Path]) -> list[NodeSpec]:
+def describe_graph(
+    opts: GraphOptions, share_dir: Callable[[str], Path], task_control_rate: float = 20.0
+) -> list[NodeSpec]:
     """The nodes for `opts`, in start order (producers before consumers).
 
     `share_dir(pkg)` locates a package's share folder. Each node gets
     `config/<executable>.yaml` and then `config/<executable>_<task>.yaml` of its
     package, where they exist, then the overrides that follow from `opts`.
+    `task_control_rate` is used when `opts.control_rate` is 0.
     """
-    common: dict[str, Any] = {"task": opts.task, "control_rate": opts.control_rate}
+    rate = opts.control_rate or task_control_rate
+    task = {"task": opts.task, "variant": opts.variant}
     sim_time = {"use_sim_time": opts.robot == "sim" and opts.lockstep}
 
     def node(pkg: str, exe: str, params: dict[str, Any], interactive: bool = False) -> NodeSpec:
@@ -119,40 +133,50 @@ def describe_graph(opts: GraphOptions, share_dir: Callable[[str], Path]) -> list
     if opts.record:
         specs.append(node("taspl_core", "recorder", {"output": opts.bag, **sim_time}))
     if opts.robot == "sim":
+        sim_mode = "lockstep" if opts.lockstep else "realtime"
         specs.append(
             node(
                 "taspl_sim",
                 "sim",
-                {**common, "variant": opts.variant, "lockstep": opts.lockstep, "seed": opts.seed},
+                {**task, "mode": sim_mode, "control_period_s": 1.0 / rate, "seed": opts.seed},
             )
         )
-    specs.append(node("taspl_sim", "tracker", {**common, **sim_time}))
-    specs.append(node("taspl_core", "cartesian_controller", {**common, **sim_time}))
+    specs.append(
+        node(
+            "taspl_sim",
+            "tracker",
+            {**task, **sim_time, "control_period_s": 1.0 / rate, "reliable": opts.lockstep},
+        )
+    )
+    specs.append(
+        node("taspl_core", "cartesian_controller", {**task, **sim_time, "control_rate": rate})
+    )
     if opts.teacher != "none":
-        teacher_params: dict[str, Any] = {**common, **sim_time}
+        teacher_params: dict[str, Any] = dict(sim_time)
         if opts.teacher == "oracle":
-            teacher_params |= {"seed": opts.seed, "lockstep": opts.lockstep}
+            teacher_params["seed"] = opts.seed
         specs.append(
             node(
                 "taspl_teleop", opts.teacher, teacher_params, interactive=opts.teacher == "keyboard"
             )
         )
-    specs.append(
-        node(
-            "taspl_core",
-            "learner",
-            {
-                **common,
-                **sim_time,
-                "mode": opts.mode,
-                "lockstep": opts.lockstep,
-                "seed": opts.seed,
-                "checkpoint_dir": opts.checkpoint_dir,
-                "load": opts.load,
-                "wait_for_teacher": opts.teacher == "oracle" and opts.lockstep,
-            },
-        )
-    )
+    learner: dict[str, Any] = {
+        **task,
+        **sim_time,
+        "control_rate": rate,
+        "mode": opts.mode,
+        "lockstep": opts.lockstep,
+        "seed": opts.seed,
+        "checkpoint_dir": opts.checkpoint_dir,
+        "load": bool(opts.load),
+        "load_which": opts.load or "both",
+        "max_episodes": opts.episodes,
+        "wait_for_teacher": opts.teacher == "oracle" and opts.lockstep,
+        "reset_service": "/sim/reset" if opts.robot == "sim" else "",
+    }
+    if opts.explore_steps >= 0:
+        learner["explore_steps"] = opts.explore_steps
+    specs.append(node("taspl_core", "learner", learner))
     return specs
 
 

@@ -35,6 +35,8 @@ class RobotTaskDefinition(Protocol):
     """(num_actions, 3): the end-effector displacement (m, world) of each action."""
     workspace: Workspace
     episode_seconds: float
+    control_rate: float
+    """Hz: the graph's default control rate for this task."""
 
     def reward(self, s: np.ndarray) -> float: ...
 

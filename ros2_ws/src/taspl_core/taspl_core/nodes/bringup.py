@@ -21,6 +21,7 @@ from ament_index_python.packages import get_package_prefix, get_package_share_di
 
 from taspl_core.graph import GraphOptions, NodeSpec, describe_graph
 from taspl_core.supervisor import Supervisor, node_command
+from taspl_core.tasks import make_task
 
 
 def executable_path(spec: NodeSpec) -> Path:
@@ -54,7 +55,7 @@ def parse_args(argv: list[str] | None) -> tuple[GraphOptions, bool]:
 
 def main(argv: list[str] | None = None) -> int:
     opts, dry_run = parse_args(argv)
-    specs = describe_graph(opts, share_dir)
+    specs = describe_graph(opts, share_dir, make_task(opts.task).control_rate)
     try:
         for spec in specs:
             executable_path(spec)
