@@ -10,10 +10,15 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>taspl_msgs</exec_depend>
   <exec_depend>taspl_core</exec_depend>
+  <exec_depend>taspl_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-evdev</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

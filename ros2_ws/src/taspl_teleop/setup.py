@@ -22,7 +22,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-
+            "keyboard = taspl_teleop.nodes.keyboard:main",
+            "joystick = taspl_teleop.nodes.joystick:main",
+            "oracle = taspl_teleop.nodes.oracle:main",
         ],
     },
 )

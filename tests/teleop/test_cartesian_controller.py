@@ -1,0 +1,165 @@
+"""StepGate (the cartesian_controller's logic without ROS): steps, clamping, refusals, watchdog."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from taspl_core.nodes.cartesian_controller import RejectedStep, StepGate, quaternion
+from taspl_core.robot import CartesianStepper
+from taspl_sim.tasks.registry import make_task
+from taspl_sim.tasks.world import TaskWorld
+
+PERIOD = 0.05
+STALE = 3 * PERIOD
+
+
+@pytest.fixture
+def start_q() -> np.ndarray:
+    world = TaskWorld(make_task("car_balance"))
+    world.reset(np.random.default_rng(0))
+    return world.joint_positions()
+
+
+def gate_for(task_name: str = "car_balance") -> StepGate:
+    task = make_task(task_name)
+    stepper = CartesianStepper(task.workspace, PERIOD)
+    return StepGate(stepper, task.actions, STALE, resync_tolerance=0.05, delta_tolerance=1e-6)
+
+
+def tool(gate: StepGate, q: np.ndarray) -> np.ndarray:
+    return gate.stepper.kin.fk(q).position
+
+
+def test_steps_move_the_tool_by_their_deltas(start_q) -> None:
+    gate = gate_for()
+    actions = gate.actions
+    gate.joint_state(start_q, 0.0)
+    p0 = tool(gate, start_q)
+    t, q = 0.0, start_q
+    for a in (4, 4, 3, 1, 0, 4):  # +2, +2, +1, -1, -2, +2 cm on z
+        t += PERIOD
+        gate.joint_state(q, t)  # an ideal arm: it is where it was told to be
+        result = gate.step(a, actions[a], t)
+        q = result.q
+        assert not result.clamped
+    np.testing.assert_allclose(tool(gate, q) - p0, [0.0, 0.0, 0.04], atol=5e-4)
+    assert gate.resyncs == 1 and not gate.holding
+
+
+def test_a_step_beyond_the_workspace_is_clamped(start_q) -> None:
+    gate = gate_for()
+    upper_z = gate.stepper.workspace.upper[2]
+    t, q, result = 0.0, start_q, None
+    for _ in range(12):  # 12 x 2 cm up from the middle of a 14 cm range
+        t += PERIOD
+        gate.joint_state(q, t)
+        result = gate.step(4, gate.actions[4], t)
+        q = result.q
+    assert result.clamped
+    assert result.target[2] == pytest.approx(upper_z)
+    assert tool(gate, q)[2] == pytest.approx(upper_z, abs=5e-4)
+    assert gate.stepper.workspace.contains(result.target)
+
+
+@pytest.mark.parametrize(
+    ("action", "delta", "key"),
+    [
+        (5, (0.0, 0.0, 0.0), "bad_action"),
+        (2**32 - 1, (0.0, 0.0, 0.0), "bad_action"),
+        (-1, (0.0, 0.0, 0.0), "bad_action"),
+        (4, (0.0, 0.0, float("nan")), "bad_delta"),
+        (4, (0.0, 0.0, float("inf")), "bad_delta"),
+        (4, (0.0, 0.0, 0.5), "bad_delta"),  # not what action 4 means
+    ],
+)
+def test_bad_steps_are_refused_and_move_nothing(start_q, action, delta, key) -> None:
+    gate = gate_for()
+    gate.joint_state(start_q, 0.0)
+    gate.step(2, gate.actions[2], 0.0)
+    q_before, target_before = gate.stepper.q.copy(), gate.stepper.target.copy()
+    with pytest.raises(RejectedStep) as err:
+        gate.step(action, np.array(delta), 0.01)
+    assert err.value.key == key
+    np.testing.assert_array_equal(gate.stepper.q, q_before)
+    np.testing.assert_array_equal(gate.stepper.target, target_before)
+
+
+def test_never_commands_from_stale_joint_states(start_q) -> None:
+    gate = gate_for()
+    assert gate.step(4, gate.actions[4], 0.0) is None  # nothing received yet: it waits
+    assert gate.holding and gate.hold_reason == "joint_states stale"
+    result = gate.joint_state(start_q, 0.05)  # ... and runs on the first fresh state
+    assert result is not None and not gate.holding
+    np.testing.assert_allclose(result.target - tool(gate, start_q), [0, 0, 0.02], atol=1e-4)
+    assert gate.step(4, gate.actions[4], STALE + 0.05) is not None  # at the limit: still fresh
+    assert gate.step(4, gate.actions[4], STALE + 0.06) is None  # too old: waits again
+    q_before = gate.stepper.q.copy()
+    assert gate.watchdog(2 * STALE + 0.07) is None  # already holding
+    assert gate.dropped_stale == 1  # it waited too long: dropped, nothing moved
+    assert gate.joint_state(start_q, 2 * STALE + 0.08) is None
+    np.testing.assert_array_equal(gate.stepper.q, q_before)
+
+
+def test_a_newer_step_replaces_one_still_waiting(start_q) -> None:
+    gate = gate_for()
+    assert gate.step(4, gate.actions[4], 0.0) is None
+    assert gate.step(0, gate.actions[0], 0.01) is None
+    result = gate.joint_state(start_q, 0.02)
+    np.testing.assert_allclose(result.target - tool(gate, start_q), [0, 0, -0.02], atol=1e-4)
+    assert gate.dropped_stale == 1
+
+
+def test_watchdog_holds_once_and_a_new_step_restarts_from_the_measured_joints(start_q) -> None:
+    gate = gate_for()
+    assert gate.holding  # nothing commanded yet
+    gate.joint_state(start_q, 0.0)
+    q = gate.step(4, gate.actions[4], 0.0).q
+    assert not gate.holding
+    gate.joint_state(q, 0.1)
+    assert gate.watchdog(0.1) is None
+    assert gate.watchdog(0.2) == "no step command"
+    assert gate.watchdog(0.25) is None  # one report per hold
+    gate.joint_state(start_q, 0.3)  # meanwhile the arm was put back (an episode reset)
+    q2 = gate.step(4, gate.actions[4], 0.3).q
+    assert gate.resyncs == 2 and not gate.holding
+    # the new command starts from where the arm is, not from the old target
+    np.testing.assert_allclose(tool(gate, q2) - tool(gate, start_q), [0, 0, 0.02], atol=5e-4)
+    assert gate.watchdog(0.3 + STALE + 0.01) == "joint_states stale"
+
+
+def test_measured_joints_far_from_the_last_command_resync(start_q) -> None:
+    gate = gate_for()
+    gate.joint_state(start_q, 0.0)
+    q = gate.step(2, gate.actions[2], 0.0).q
+    gate.joint_state(q, 0.05)
+    gate.step(2, gate.actions[2], 0.05)
+    assert gate.resyncs == 1
+    moved = q.copy()
+    moved[0] += 0.2
+    gate.joint_state(moved, 0.1)
+    result = gate.step(2, gate.actions[2], 0.1)
+    assert gate.resyncs == 2
+    # within one period's speed limits of the measured joints
+    assert np.all(np.abs(result.q - moved) <= gate.stepper.max_delta + 1e-9)
+
+
+def test_quaternion_of_rotations() -> None:
+    assert quaternion(np.eye(3)) == pytest.approx((0.0, 0.0, 0.0, 1.0))
+    down = np.diag([1.0, -1.0, -1.0])  # tool z pointing down: 180 deg about x
+    assert quaternion(down) == pytest.approx((1.0, 0.0, 0.0, 0.0))
+    c, s = np.cos(0.3), np.sin(0.3)
+    about_z = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    assert quaternion(about_z) == pytest.approx((0, 0, np.sin(0.15), np.cos(0.15)))
+
+
+def test_a_clock_that_jumps_back_holds_and_restarts_from_the_arm(start_q) -> None:
+    gate = gate_for()
+    gate.joint_state(start_q, 50.0)
+    gate.step(4, gate.actions[4], 50.0)
+    gate.joint_state(start_q, 0.0)  # the simulator reset the arm, and its clock to 0
+    assert gate.watchdog(0.0) == "no step command"
+    q = gate.step(4, gate.actions[4], 0.0).q
+    assert gate.resyncs == 2
+    # +2 cm from the arm's start again, not +4 cm from the old target
+    np.testing.assert_allclose(tool(gate, q) - tool(gate, start_q), [0, 0, 0.02], atol=5e-4)
