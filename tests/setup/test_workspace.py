@@ -18,7 +18,8 @@ PYTHON_PACKAGES = ["taspl_core", "taspl_sim", "taspl_teleop"]
 
 def _console_scripts(pkg: str) -> list[str]:
     setup_py = (SRC / pkg / "setup.py").read_text()
-    return re.findall(r'"(\w+)\s*=\s*[\w.]+:\w+"', setup_py)
+    block = re.search(r'"console_scripts":\s*\[(.*?)\]', setup_py, re.S).group(1)
+    return re.findall(r'"(\w+)\s*=\s*[\w.]+:\w+"', block)
 
 
 @pytest.mark.parametrize("pkg", [*PYTHON_PACKAGES, "taspl_msgs"])

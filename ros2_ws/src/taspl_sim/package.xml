@@ -15,7 +15,10 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>taspl_msgs</exec_depend>
   <exec_depend>taspl_core</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

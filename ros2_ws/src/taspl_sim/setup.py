@@ -8,6 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    package_data={"taspl_sim": ["data/*.csv"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -22,7 +23,13 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-
+            "sim = taspl_sim.nodes.sim:main",
+            "tracker = taspl_sim.nodes.tracker:main",
+        ],
+        # The tasks, for taspl_core's learner and controller (see taspl_core/tasks.py).
+        "taspl_core.tasks": [
+            "car_balance = taspl_sim.tasks.car_balance:CarBalanceTask",
+            "object_pulling = taspl_sim.tasks.object_pulling:ObjectPullingTask",
         ],
     },
 )

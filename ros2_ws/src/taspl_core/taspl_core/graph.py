@@ -149,12 +149,16 @@ def describe_graph(
         )
     )
     specs.append(
-        node("taspl_core", "cartesian_controller", {**task, **sim_time, "control_rate": rate})
+        node(
+            "taspl_core",
+            "cartesian_controller",
+            {**task, **sim_time, "control_rate": rate, "lockstep": opts.lockstep},
+        )
     )
     if opts.teacher != "none":
         teacher_params: dict[str, Any] = dict(sim_time)
         if opts.teacher == "oracle":
-            teacher_params["seed"] = opts.seed
+            teacher_params |= {"seed": opts.seed, "lockstep": opts.lockstep}
         specs.append(
             node(
                 "taspl_teleop", opts.teacher, teacher_params, interactive=opts.teacher == "keyboard"

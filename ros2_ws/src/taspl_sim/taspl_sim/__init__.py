@@ -1,0 +1,1 @@
+"""taspl_sim: the iiwa 7 R800 in MuJoCo with the thesis' two tasks, and the sim and tracker nodes."""

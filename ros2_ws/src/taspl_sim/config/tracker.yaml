@@ -1,0 +1,14 @@
+# tracker: mocap poses -> TaskState at control rate; see docs/robot-world.md.
+tracker:
+  ros__parameters:
+    task: car_balance
+    variant: nominal
+    control_period_s: 0.05
+    mocap_namespace: /mocap
+    velocity_filter_tau_s: 0.01  # first-order low-pass on finite differences; 0 = raw differences
+    max_gap_s: 0.25              # a longer gap between frames restarts the velocity estimate
+    noise_std: [0.0]             # per state dim, added to the measured dims; [0.0] = none
+    noise_seed: 0
+    sync_tolerance_s: 0.0005     # samples of different bodies this close in stamp form one frame
+    reliable: true               # true: reliable QoS (lockstep); false: sensor-data QoS (real mocap)
+    state_topic: /taspl/state

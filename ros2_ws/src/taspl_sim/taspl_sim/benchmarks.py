@@ -1,0 +1,169 @@
+"""Benchmarks of the robot world (docs/benchmarks-sim.md): raw physics, the sim node, the loop.
+
+`python -m taspl_sim.benchmarks` measures, in one run on this machine:
+1. the raw mj_step rate of each scene;
+2. the `sim` node's physics rate in lockstep (mj_step/s while it handles
+   commands, publishing included) against (1), for each task;
+3. the whole lockstep loop sim -> tracker -> trivial responder -> sim, in
+   control ticks per second.
+The sim and tracker run as real processes on a private ROS domain.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+
+import mujoco
+import numpy as np
+
+from taspl_sim.tasks.registry import VARIANTS, make_task
+from taspl_sim.tasks.world import TaskWorld
+
+
+def raw_rate(task: str, variant: str, steps: int) -> float:
+    w = TaskWorld(make_task(task, variant))
+    w.reset(np.random.default_rng(0))
+    mujoco.mj_step(w.model, w.data)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(w.model, w.data)
+    return steps / (time.perf_counter() - t0)
+
+
+def lockstep_loop(task: str, ticks: int) -> tuple[float, str]:
+    """Ticks/s of sim -> tracker -> responder -> sim, and the sim's own stats line."""
+    domain = random.randint(150, 230)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    logdir = tempfile.mkdtemp()
+    procs = []
+    for exe in ("sim", "tracker"):
+        log = open(os.path.join(logdir, exe), "wb")  # noqa: SIM115 - closed with the process
+        cmd = [exe, "--ros-args", "-p", f"task:={task}"]
+        procs.append((subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT), log))
+    try:
+        rate = _respond(task, ticks, domain)
+    finally:
+        for p, log in procs:
+            p.send_signal(signal.SIGINT)
+            p.wait(10)
+            log.close()
+    with open(os.path.join(logdir, "sim")) as f:
+        stats = re.search(r"lockstep stats: .*", f.read())
+    shutil.rmtree(logdir)
+    return rate, stats.group(0) if stats else "no stats"
+
+
+def _respond(task: str, ticks: int, domain: int) -> float:
+    """Answer every TaskState with a hold command; return ticks/s (the first tick excluded)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from taspl_msgs.msg import TaskState
+    from taspl_sim.nodes.common import LOCKSTEP_QOS
+
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = Node("bench_responder", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    pub = node.create_publisher(
+        Float64MultiArray, "/forward_position_controller/commands", LOCKSTEP_QOS
+    )
+    hold = Float64MultiArray()
+    count = [0, 0.0]
+
+    def respond(_: TaskState) -> None:
+        count[0] += 1
+        if count[0] == 2:
+            count[1] = time.perf_counter()
+        if count[0] <= ticks + 1:
+            pub.publish(hold)
+
+    joints: list = []
+    node.create_subscription(JointState, "/joint_states", joints.append, LOCKSTEP_QOS)
+    while not joints:
+        executor.spin_once(timeout_sec=0.1)
+    hold.data = list(joints[-1].position)
+    node.create_subscription(TaskState, "/taspl/state", respond, LOCKSTEP_QOS)
+    deadline = time.monotonic() + 120
+    while count[0] < ticks + 1 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    elapsed = time.perf_counter() - count[1]
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+    return (count[0] - 2) / elapsed
+
+
+def isolated_node_rate(task: str, periods: int) -> float:
+    """mj_step/s of the sim node's command handler in this process with nobody subscribed:
+    its own cost (physics, poses, joint states, clock) without DDS delivery."""
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+
+    from taspl_sim.nodes.sim import Sim
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(150, 230))
+    try:
+        node = Sim(context=ctx, parameter_overrides=_overrides(task))
+        cmd = Float64MultiArray(data=node.world.joint_positions().tolist())
+        for _ in range(10):
+            node._on_command(cmd)
+        t0 = time.thread_time()
+        for _ in range(periods):
+            node._on_command(cmd)
+        rate = periods * node.world.substeps / (time.thread_time() - t0)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    return rate
+
+
+def _overrides(task: str) -> list:
+    from rclpy.parameter import Parameter
+
+    return [Parameter("task", Parameter.Type.STRING, task)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=50_000, help="mj_step calls per raw rate")
+    parser.add_argument("--ticks", type=int, default=1000, help="control ticks per loop run")
+    args = parser.parse_args()
+    print("| scene | raw mj_step/s |\n|---|---|")
+    raw = {}
+    for task, variants in VARIANTS.items():
+        for v in variants:
+            raw[task, v] = raw_rate(task, v, args.steps)
+            print(f"| {task} {v} | {raw[task, v]:,.0f} |")
+    print(
+        "\n| task | loop ticks/s | sim node mj_step/s (wall) | (thread CPU) | alone (thread CPU) "
+        "| raw mj_step/s | overhead wall | CPU | alone |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for task in VARIANTS:
+        rate, stats = lockstep_loop(task, args.ticks)
+        wall, cpu = (float(x) for x in re.findall(r"([\d.]+) mj_step/s", stats))
+        alone = isolated_node_rate(task, max(100, args.ticks // 2))
+        base = raw_rate(task, "nominal", args.steps)
+        print(
+            f"| {task} | {rate:.0f} | {wall:,.0f} | {cpu:,.0f} | {alone:,.0f} | {base:,.0f} | "
+            f"{base / wall:.2f}x | {base / cpu:.2f}x | {base / alone:.2f}x |"
+        )
+
+
+if __name__ == "__main__":
+    main()

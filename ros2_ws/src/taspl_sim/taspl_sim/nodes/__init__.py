@@ -1,0 +1,1 @@
+"""ROS 2 nodes of taspl_sim: thin wiring around the library."""

@@ -1,0 +1,103 @@
+"""tracker: mocap poses -> TaskState on /taspl/state, one per control period.
+
+It knows only the task's rigid bodies and how the state follows from their
+poses (the task definition's `measure`), so it runs unchanged on a real
+OptiTrack / vrpn_mocap stream of PoseStamped (set mocap_namespace to
+/vrpn_mocap and reliable to false). Velocities are filtered finite
+differences; optional Gaussian noise models a worse tracker. Poses with
+NaN/inf are rejected (rate-limited log line, counted) and never used.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from std_msgs.msg import Header, UInt32
+
+from taspl_core.nodes.runner import spin_node
+from taspl_msgs.msg import TaskState
+from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, declare, stamp, stamp_ns
+from taspl_sim.tasks.registry import make_task
+from taspl_sim.tracking import StateEstimator, pose_topic
+
+PARAMETERS = {
+    "task": "car_balance or object_pulling: which bodies and how they make the state",
+    "variant": "the task's variant",
+    "control_period_s": "one TaskState per this many seconds of stamp time",
+    "mocap_namespace": "poses come from <namespace>/<body>/pose",
+    "velocity_filter_tau_s": "time constant of the low-pass on finite differences; 0 = raw",
+    "max_gap_s": "a longer gap between frames restarts the velocity estimate at zero",
+    "noise_std": "Gaussian noise per state dim on the measured dims ([0.0] = none)",
+    "noise_seed": "seed of that noise",
+    "sync_tolerance_s": "samples of different bodies this close in stamp form one frame",
+    "reliable": "reliable transient-local QoS (lockstep) instead of sensor-data QoS",
+    "state_topic": "where the TaskState goes",
+}
+
+
+class Tracker(Node):
+    """ROS wiring around StateEstimator (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("tracker")
+        p = declare(self, "tracker", PARAMETERS)
+        self.task = make_task(p["task"], p["variant"])
+        n = self.task.spec.state_dim
+        noise = list(p["noise_std"])
+        noise = noise * n if len(noise) == 1 else noise
+        self.estimator = StateEstimator(
+            self.task,
+            p["control_period_s"],
+            tau=p["velocity_filter_tau_s"],
+            max_gap=p["max_gap_s"],
+            noise_std=noise,
+            seed=p["noise_seed"],
+            sync_ns=round(p["sync_tolerance_s"] * 1e9),
+        )
+        self.rejected = 0
+        qos = LOCKSTEP_QOS if p["reliable"] else SENSOR_QOS
+        self.state_pub = self.create_publisher(TaskState, p["state_topic"], qos)
+        self.rejected_pub = self.create_publisher(UInt32, "~/rejected_poses", 10)
+        for body in self.task.tracked_bodies:
+            self.create_subscription(
+                PoseStamped,
+                pose_topic(p["mocap_namespace"], body),
+                lambda msg, b=body: self._on_pose(b, msg),
+                qos,
+            )
+        self.names = list(self.task.spec.state_names)
+        self.observed = list(self.task.spec.observed)
+        self.get_logger().info(
+            f"tracking {self.task.name} from {list(self.task.tracked_bodies)} under "
+            f"{p['mocap_namespace']} -> {p['state_topic']} every {p['control_period_s']} s"
+        )
+
+    def _on_pose(self, body: str, msg: PoseStamped) -> None:
+        pos, ori = msg.pose.position, msg.pose.orientation
+        position = np.array([pos.x, pos.y, pos.z])
+        quat = np.array([ori.w, ori.x, ori.y, ori.z])
+        norm = float(np.linalg.norm(quat))
+        if not (np.all(np.isfinite(position)) and np.isfinite(norm) and norm > 0.5):
+            self.rejected += 1
+            self.get_logger().warn(
+                f"rejected a pose of {body} (NaN/inf or no rotation); {self.rejected} so far",
+                throttle_duration_sec=2.0,
+            )
+            self.rejected_pub.publish(UInt32(data=self.rejected))
+            return
+        for est in self.estimator.add(body, stamp_ns(msg.header.stamp), position, quat / norm):
+            self.state_pub.publish(
+                TaskState(
+                    header=Header(stamp=stamp(est.stamp_ns), frame_id="world"),
+                    s=est.s.tolist(),
+                    names=self.names,
+                    observed=self.observed,
+                )
+            )
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(spin_node(Tracker, "tracker", __doc__, argv))

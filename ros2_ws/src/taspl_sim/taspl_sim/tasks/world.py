@@ -1,0 +1,135 @@
+"""A task's MuJoCo world driven by the shared Cartesian step logic.
+
+`TaskWorld` is what both the Gymnasium environment and the `sim` node hold:
+the model and data, the arm's joint indices, and the `CartesianStepper`
+that turns one discrete action into a joint command. `true_dynamics` is the
+TrueDynamics hook: it steps copies of the live state, never the live one.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from taspl_core.robot import JOINT_NAMES, NOMINAL_Q, CartesianStepper
+from taspl_sim.tasks.base import RobotTask
+
+
+class TaskWorld:
+    """One task's physics at `model.opt.timestep`, advanced a control period at a time."""
+
+    def __init__(self, task: RobotTask, control_period: float = 0.05) -> None:
+        self.task = task
+        self.model = mujoco.MjModel.from_xml_string(task.xml)
+        self.data = mujoco.MjData(self.model)
+        self._scratch = mujoco.MjData(self.model)
+        task.bind(self.model)
+        self.substeps = max(1, round(control_period / self.model.opt.timestep))
+        self.control_period = self.substeps * self.model.opt.timestep
+        self.arm_qpos = np.array([self.model.joint(n).qposadr[0] for n in JOINT_NAMES])
+        self.arm_dof = np.array([self.model.joint(n).dofadr[0] for n in JOINT_NAMES])
+        self.stepper = CartesianStepper(task.workspace, self.control_period)
+        self.ee_site = int(self.model.site("ee").id)
+        self.lower = self.stepper.kin.lower
+        self.upper = self.stepper.kin.upper
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, rng: np.random.Generator) -> np.ndarray:
+        """A randomised start (the task decides), the arm still at its start pose; returns s.
+
+        The stepper restarts from the joints alone, as the cartesian_controller does from
+        /joint_states, so this env and the ROS loop take the same steps."""
+        mujoco.mj_resetData(self.model, self.data)
+        tool = self.task.start(rng, self.model, self.data)
+        q = self._place_arm(self.data, tool, NOMINAL_Q)
+        self.stepper.reset(q)
+        mujoco.mj_forward(self.model, self.data)
+        return self.state()
+
+    def _place_arm(self, data: mujoco.MjData, tool: np.ndarray, seed: np.ndarray) -> np.ndarray:
+        """Put the arm, at rest, where IK (no speed limit) puts the tool at `tool`."""
+        q = self.stepper.ik.solve(self.task.workspace.clamp(tool), seed, axis=self.stepper.axis).q
+        data.qpos[self.arm_qpos] = q
+        data.qvel[self.arm_dof] = 0.0
+        data.ctrl[:] = q
+        return q
+
+    def state(self) -> np.ndarray:
+        return self.task.state(self.model, self.data)
+
+    def tool_position(self) -> np.ndarray:
+        """Where the end effector (site `ee`) is now, world frame."""
+        return self.data.site_xpos[self.ee_site].copy()
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self.arm_qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self.arm_dof].copy()
+
+    def command_is_valid(self, q: np.ndarray) -> str | None:
+        """None if q is a usable joint command, else why not."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(JOINT_NAMES),):
+            return f"expected {len(JOINT_NAMES)} joint positions, got {q.size}"
+        if not np.all(np.isfinite(q)):
+            return "NaN or inf in the joint command"
+        if np.any(q < self.lower) or np.any(q > self.upper):
+            return "joint command beyond the joint limits"
+        return None
+
+    def apply(self, q: np.ndarray) -> None:
+        """Set the servos' targets; callers validate first (command_is_valid)."""
+        self.data.ctrl[:] = q
+
+    def advance(
+        self,
+        substeps: int | None = None,
+        every: Callable[[], None] | None = None,
+        phase: Callable[[], bool] | None = None,
+    ) -> None:
+        """mj_step `substeps` times (default: one control period); after each step for which
+        `phase()` is true (default: every step), call `every()`.
+
+        mj_step leaves body poses at the start of the step; they are recomputed for the new
+        qpos (mj_kinematics) before `every` and at the end, so poses and qpos always agree.
+        """
+        for _ in range(self.substeps if substeps is None else substeps):
+            mujoco.mj_step(self.model, self.data)
+            if every is not None and (phase is None or phase()):
+                mujoco.mj_kinematics(self.model, self.data)
+                every()
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def step_action(self, action: int) -> np.ndarray:
+        """One control tick: the action through the stepper, then a control period of physics."""
+        self.apply(self.stepper.step(self.task.actions[int(action)]).q)
+        self.advance()
+        return self.state()
+
+    def true_dynamics(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Batched (s, a) -> s' from copies of the live world (the arm as it is now, unless the
+        task's state fixes the tool position, as the puck's does)."""
+        s = np.atleast_2d(np.asarray(s, dtype=float))
+        a = np.broadcast_to(np.asarray(a, dtype=int).reshape(-1), (len(s),))
+        out = np.empty_like(s)
+        scratch = self._scratch
+        for k in range(len(s)):
+            mujoco.mj_copyData(scratch, self.model, self.data)
+            stepper = copy.copy(self.stepper)
+            tool = self.task.set_state(self.model, scratch, s[k])
+            if tool is not None and np.linalg.norm(tool[:2] - self.tool_position()[:2]) > 1e-3:
+                q = self._place_arm(scratch, tool, stepper.q)
+                stepper.reset(q, target=tool)
+            scratch.ctrl[:] = stepper.step(self.task.actions[int(a[k])]).q
+            for _ in range(self.substeps):
+                mujoco.mj_step(self.model, scratch)
+            mujoco.mj_kinematics(self.model, scratch)
+            out[k] = self.task.state(self.model, scratch)
+        return out

@@ -1,0 +1,119 @@
+"""Mocap poses -> task state, without ROS: the tracker node's logic.
+
+Samples arrive per body; a frame is complete once every tracked body has a
+sample with the same stamp (to `sync_ns`), and complete frames are processed
+in stamp order, so the result does not depend on the order in which topics
+are delivered. Velocities are finite differences between frames, low-pass
+filtered (first order, time constant `tau`); a gap longer than `max_gap`
+(a dropped stream, or the simulator's reset) restarts them at zero. One state
+is emitted per control period: for the first frame at or after each tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from taspl_sim.tasks.base import RobotTask
+
+
+def pose_topic(namespace: str, body: str) -> str:
+    """vrpn_mocap-style topic of one rigid body: <namespace>/<body>/pose."""
+    return f"{namespace.rstrip('/')}/{body}/pose"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    stamp_ns: int
+    s: np.ndarray
+
+
+class StateEstimator:
+    """Feed `add(body, stamp_ns, position, quaternion)`; it returns the states due, if any."""
+
+    def __init__(
+        self,
+        task: RobotTask,
+        control_period: float,
+        tau: float = 0.01,
+        max_gap: float = 0.25,
+        noise_std: Sequence[float] = (),
+        seed: int = 0,
+        sync_ns: int = 500_000,
+        max_pending: int = 1000,
+    ) -> None:
+        self.task = task
+        self.bodies = tuple(task.tracked_bodies)
+        self.period_ns = round(control_period * 1e9)
+        self.tau = tau
+        self.max_gap_ns = round(max_gap * 1e9)
+        self.sync_ns = max(1, sync_ns)
+        self.max_pending = max_pending
+        n = task.spec.state_dim
+        self.noise = np.zeros(n) if len(noise_std) == 0 else np.asarray(noise_std, dtype=float)
+        if self.noise.shape != (n,):
+            raise ValueError(
+                f"noise_std needs {n} entries (one per state dim), got {len(noise_std)}"
+            )
+        self.rng = np.random.default_rng(seed)
+        self._pending: dict[int, tuple[int, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
+        self.dropped = 0
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_ns: int | None = None
+        self._last_raw: np.ndarray | None = None
+        self._vel: np.ndarray | None = None
+        self._last_tick: int | None = None
+
+    def add(
+        self, body: str, stamp_ns: int, position: np.ndarray, quaternion: np.ndarray
+    ) -> list[Estimate]:
+        if body not in self.bodies:
+            return []
+        key = stamp_ns // self.sync_ns
+        if self._last_ns is not None and key <= self._last_ns // self.sync_ns:
+            return []
+        _, frame = self._pending.setdefault(key, (stamp_ns, {}))
+        frame[body] = (np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float))
+        if len(frame) < len(self.bodies):
+            if len(self._pending) > self.max_pending:
+                self._pending.pop(min(self._pending))
+                self.dropped += 1
+            return []
+        out = []
+        for k in sorted(k for k in self._pending if k <= key):
+            frame_ns, ready = self._pending.pop(k)
+            if len(ready) < len(self.bodies):
+                self.dropped += 1
+                continue
+            est = self._frame(frame_ns, ready)
+            if est is not None:
+                out.append(est)
+        return out
+
+    def _frame(self, stamp_ns: int, poses: dict) -> Estimate | None:
+        raw = self.task.measure(poses)
+        measured = ~np.isnan(raw)
+        raw = np.where(measured, raw + self.rng.normal(0.0, 1.0, raw.shape) * self.noise, raw)
+        gap = None if self._last_ns is None else stamp_ns - self._last_ns
+        if gap is None or gap > self.max_gap_ns or gap <= 0:
+            self.reset()
+            vel = np.zeros(len(self.task.velocity_of))
+        else:
+            dt = gap * 1e-9
+            src = [s for _, s in self.task.velocity_of]
+            fd = (raw[src] - self._last_raw[src]) / dt
+            alpha = 1.0 if self.tau <= 0 else dt / (self.tau + dt)
+            vel = self._vel + alpha * (fd - self._vel)
+        self._last_ns, self._last_raw, self._vel = stamp_ns, raw, vel
+        s = raw.copy()
+        for (dst, _), v in zip(self.task.velocity_of, vel, strict=True):
+            s[dst] = v
+        tick = stamp_ns // self.period_ns
+        if self._last_tick is not None and tick <= self._last_tick:
+            return None
+        self._last_tick = tick
+        return Estimate(stamp_ns, s)

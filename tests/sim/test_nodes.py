@@ -1,0 +1,204 @@
+"""The sim and tracker nodes over DDS: the lockstep loop, determinism, accuracy, bad input."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, UInt32
+
+from taspl_core.robot import CartesianStepper
+from taspl_msgs.msg import TaskState
+from taspl_msgs.srv import ResetEpisode, SetVariant
+from taspl_sim.tasks.registry import make_task
+
+pytestmark = pytest.mark.graph
+
+LOCKSTEP = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+"""As the cartesian_controller publishes them: reliable, volatile."""
+CMD = "/forward_position_controller/commands"
+
+
+def _call(graph, srv_type, name: str, request, timeout: float = 20.0):
+    client = graph.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
+    future = client.call_async(request)
+    graph.wait_until(future.done, timeout, f"{name} response")
+    return future.result()
+
+
+class Loop:
+    """The learner + cartesian_controller stand-in: one joint command per TaskState."""
+
+    def __init__(self, graph, task: str, variant: str = "nominal") -> None:
+        self.graph = graph
+        self.task = make_task(task, variant)
+        self.stepper = CartesianStepper(self.task.workspace, 0.05)
+        self.pub = graph.publisher(Float64MultiArray, CMD, COMMANDS)
+
+    def run(self, states: list, joints: list, actions: list[int]) -> None:
+        """Reset the stepper from the joint state, then step each action after each TaskState."""
+        self.graph.wait_until(lambda: bool(joints) and bool(states), 20, "first joint state/state")
+        self.stepper.reset(np.array(joints[-1].position))
+        for a in actions:
+            n = len(states)
+            self.pub.publish(
+                Float64MultiArray(data=self.stepper.step(self.task.actions[a]).q.tolist())
+            )
+            self.graph.wait_until(lambda n=n: len(states) > n, 20, "the next TaskState")
+
+
+def _spawn(graph, task: str, **extra: str):
+    args = [f"task:={task}", *(f"{k}:={v}" for k, v in extra.items())]
+    sim = graph.spawn(["sim", "--ros-args", *[x for a in args for x in ("-p", a)]])
+    tracker = graph.spawn(["tracker", "--ros-args", "-p", f"task:={task}"])
+    sim.wait_for_log("sim ")
+    tracker.wait_for_log("tracking")
+    return sim, tracker
+
+
+def test_lockstep_same_seed_same_states_and_tracker_matches_truth(graph) -> None:
+    _spawn(graph, "car_balance")
+    loop = Loop(graph, "car_balance")
+    actions = [4, 4, 4, 2, 2, 0, 0, 0, 0, 2, 2, 4, 3, 1, 2, 2, 2, 4, 4, 2]
+    runs = []
+    with (
+        graph.subscription(TaskState, "/taspl/state", LOCKSTEP) as states,
+        graph.subscription(TaskState, "/sim/true_state", LOCKSTEP) as truth,
+        graph.subscription(JointState, "/joint_states", LOCKSTEP) as joints,
+        graph.subscription(Clock, "/clock", LOCKSTEP) as clock,
+    ):
+        for _ in range(2):
+            graph.wait_until(lambda: bool(states), 20, "the first state")
+            res = _call(graph, ResetEpisode, "/sim/reset", ResetEpisode.Request(seed=7))
+            assert res.success and len(res.state.s) == 4
+            graph.wait_until(
+                lambda r=res: states and states[-1].header.stamp == r.state.header.stamp,
+                20,
+                "reset state",
+            )
+            start = len(states) - 1
+            loop.run(states, joints, actions)
+            graph.wait_until(lambda: len(truth) >= len(states), 20, "true states")
+            runs.append(
+                (
+                    np.array([m.s for m in states[start:]]),
+                    res.state.s,
+                    [m.header.stamp for m in states[start:]],
+                )
+            )
+        by_stamp = {(m.header.stamp.sec, m.header.stamp.nanosec): np.array(m.s) for m in truth}
+        assert len(clock) >= 2 * len(actions)
+    (a, s0a, _), (b, s0b, stamps) = runs
+    assert a.shape == (len(actions) + 1, 4)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(s0a, s0b)
+    assert np.ptp(a[:, 2]) > 0.05, "the commands should have tilted the track"
+    est = b
+    true = np.array([by_stamp[(t.sec, t.nanosec)] for t in stamps])
+    np.testing.assert_allclose(est[:, [0, 2]], true[:, [0, 2]], atol=1e-6)
+    # Filtered finite differences at 100 Hz lag the true velocities a little.
+    assert np.max(np.abs(est[:, 1] - true[:, 1])) < 0.05
+    assert np.max(np.abs(est[:, 3] - true[:, 3])) < 0.6
+    assert est[0, 1] == 0.0 and est[0, 3] == 0.0
+
+
+@pytest.mark.parametrize("task", ["car_balance", "object_pulling"])
+def test_the_ros_loop_is_the_gymnasium_env(graph, task: str) -> None:
+    """Same seed, same actions: the sim node's true states equal the env's, bit for bit."""
+    import gymnasium as gym
+
+    import taspl_sim.tasks
+
+    _spawn(graph, task, seed="11")
+    loop = Loop(graph, task)
+    actions = [int(a) for a in np.random.default_rng(5).integers(len(loop.task.actions), size=25)]
+    with (
+        graph.subscription(TaskState, "/sim/true_state", LOCKSTEP) as truth,
+        graph.subscription(JointState, "/joint_states", LOCKSTEP) as joints,
+    ):
+        loop.run(truth, joints, actions)
+        ros = np.array([m.s for m in truth])
+    env = gym.make(taspl_sim.tasks.ENV_IDS[task])
+    s, _ = env.reset(seed=11)
+    local = [s] + [env.step(a)[0] for a in actions]
+    np.testing.assert_array_equal(ros, np.array(local))
+
+
+def test_bad_commands_are_rejected_counted_and_never_applied(graph) -> None:
+    sim, _ = _spawn(graph, "car_balance")
+    pub = graph.publisher(Float64MultiArray, CMD, COMMANDS)
+    with (
+        graph.subscription(Clock, "/clock", LOCKSTEP) as clock,
+        graph.subscription(UInt32, "/sim/rejected_commands") as rejected,
+        graph.subscription(JointState, "/joint_states", LOCKSTEP) as joints,
+    ):
+        graph.wait_until(lambda: bool(clock) and bool(joints), 20, "the first clock")
+        graph.wait_for_subscribers(pub)
+        q = list(joints[-1].position)
+        bad = [q[:6], [*q[:6], float("nan")], [*q[:6], float("inf")], [*q[:6], 3.2], [9.0] * 7]
+        for data in bad:
+            pub.publish(Float64MultiArray(data=data))
+        graph.wait_until(lambda: rejected and rejected[-1].data == len(bad), 20, "5 rejections")
+
+        def times() -> set[int]:
+            return {c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clock}
+
+        assert times() == {0}, "a rejected command advanced the simulation"
+        pub.publish(Float64MultiArray(data=q))
+        graph.wait_until(lambda: len(times()) == 2, 20, "a good command to advance")
+    assert times() == {0, 50_000_000}
+    assert sim.log().count("rejected joint command") < len(bad)
+    assert sim.alive()
+
+
+def test_a_late_volatile_subscriber_still_gets_joint_states(graph) -> None:
+    """A controller that joins after the sim, with sensor-data QoS, can start the loop."""
+    sim = graph.spawn(["sim", "--ros-args", "-p", "idle_republish_s:=0.5"])
+    sim.wait_for_log("sim ")
+    time.sleep(1.0)
+    with graph.subscription(JointState, "/joint_states", qos_profile_sensor_data) as joints:
+        graph.wait_until(lambda: bool(joints), 10, "a repeated joint state")
+    assert list(joints[0].name) == [f"lbr_A{i}" for i in range(1, 8)]
+    assert joints[0].header.stamp.sec == 0 and joints[0].header.stamp.nanosec == 0
+
+
+def test_object_pulling_lockstep_and_variant_switch(graph) -> None:
+    _spawn(graph, "object_pulling")
+    loop = Loop(graph, "object_pulling")
+    with (
+        graph.subscription(TaskState, "/taspl/state", LOCKSTEP) as states,
+        graph.subscription(JointState, "/joint_states", LOCKSTEP) as joints,
+    ):
+        loop.run(states, joints, [10] * 10)
+        first = np.array([m.s for m in states])
+        assert first.shape[1] == 4 and list(states[0].names) == ["x_p", "y_p", "d", "phi"]
+        assert list(states[0].observed) == [0, 1]
+        assert np.linalg.norm(first[-1, :2] - first[0, :2]) > 0.01, (
+            "the string should drag the puck"
+        )
+        res = _call(
+            graph, SetVariant, "/sim/set_variant", SetVariant.Request(variant="long_string")
+        )
+        assert res.success, res.message
+        graph.wait_until(lambda: states[-1].s[2] > 0.25, 20, "the longer string's start")
+        bad = _call(graph, SetVariant, "/sim/set_variant", SetVariant.Request(variant="push"))
+        assert not bad.success and "long_string" in bad.message
+
+
+def test_realtime_mode_follows_the_wall_clock(graph) -> None:
+    graph.spawn(["sim", "--ros-args", "-p", "mode:=realtime", "-p", "real_time_factor:=2.0"])
+    with graph.subscription(Clock, "/clock", qos_profile_sensor_data) as clock:
+        graph.wait_until(lambda: len(clock) > 5, 20, "clock ticks")
+        t0, n0 = time.monotonic(), clock[-1].clock
+        time.sleep(1.5)
+        t1, n1 = time.monotonic(), clock[-1].clock
+    sim_dt = (n1.sec - n0.sec) + (n1.nanosec - n0.nanosec) * 1e-9
+    assert sim_dt / (t1 - t0) == pytest.approx(2.0, rel=0.25)

@@ -1,0 +1,123 @@
+"""The tracker's estimator (no ROS): agreement with MuJoCo, order independence, gaps, noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from taspl_sim.tracking import StateEstimator, pose_topic
+from tests.sim.conftest import world
+
+PERIOD = 0.05
+
+
+def _episode(task: str, ticks: int = 60, seed: int = 0):
+    """Random actions; every 10 ms the poses of the tracked bodies, every 50 ms the true state."""
+    w = world(task)
+    w.reset(np.random.default_rng(seed))
+    rng = np.random.default_rng(seed)
+    samples, truth = [], {}
+
+    def record() -> None:
+        if round(w.time / w.model.opt.timestep) % 5 == 0:
+            t_ns = round(w.time * 1e9)
+            frame = [
+                (b, t_ns, w.data.body(b).xpos.copy(), w.data.body(b).xquat.copy())
+                for b in w.task.tracked_bodies
+            ]
+            samples.append(frame)
+
+    samples.append(
+        [
+            (b, 0, w.data.body(b).xpos.copy(), w.data.body(b).xquat.copy())
+            for b in w.task.tracked_bodies
+        ]
+    )
+    truth[0] = w.state()
+    for _ in range(ticks):
+        w.apply(w.stepper.step(w.task.actions[rng.integers(len(w.task.actions))]).q)
+        w.advance(every=record)
+        truth[round(w.time * 1e9)] = w.state()
+    return w.task, samples, truth
+
+
+def _run(est: StateEstimator, samples) -> dict[int, np.ndarray]:
+    out = {}
+    for frame in samples:
+        for body, t, p, q in frame:
+            for e in est.add(body, t, p, q):
+                out[e.stamp_ns] = e.s
+    return out
+
+
+def test_estimates_match_mujoco_once_per_period() -> None:
+    task, samples, truth = _episode("car_balance", ticks=200)
+    out = _run(StateEstimator(task, PERIOD, tau=0.01), samples)
+    assert sorted(out) == sorted(truth)
+    est = np.array([out[t] for t in sorted(truth)])
+    true = np.array([truth[t] for t in sorted(truth)])
+    np.testing.assert_allclose(est[:, [0, 2]], true[:, [0, 2]], atol=1e-9)
+    # Random actions slam the track into its stops and the car into its ends: velocity jumps
+    # that a filtered difference follows within a few samples.
+    rms = np.sqrt(np.mean((est - true) ** 2, axis=0))
+    assert rms[1] < 0.05 and rms[3] < 0.25, rms
+
+
+def test_the_filter_tames_measurement_noise() -> None:
+    task, samples, truth = _episode("car_balance", ticks=100)
+    true = np.array([truth[t] for t in sorted(truth)])
+
+    def rms(tau: float) -> np.ndarray:
+        est = StateEstimator(task, PERIOD, tau=tau, noise_std=[0.002, 0, 0.002, 0], seed=1)
+        out = _run(est, samples)
+        return np.sqrt(np.mean((np.array([out[t] for t in sorted(truth)]) - true) ** 2, axis=0))
+
+    raw, filtered = rms(0.0), rms(0.03)
+    assert filtered[1] < 0.5 * raw[1] and filtered[3] < raw[3]
+
+
+def test_puck_estimates_are_exact() -> None:
+    task, samples, truth = _episode("object_pulling")
+    out = _run(StateEstimator(task, PERIOD), samples)
+    est = np.array([out[t] for t in sorted(truth)])
+    true = np.array([truth[t] for t in sorted(truth)])
+    np.testing.assert_allclose(est, true, atol=1e-9)
+
+
+def test_delivery_order_across_bodies_does_not_matter() -> None:
+    task, samples, _ = _episode("car_balance", ticks=20)
+    in_order = _run(StateEstimator(task, PERIOD), samples)
+    by_body = [[s for frame in samples for s in frame if s[0] == b] for b in task.tracked_bodies]
+    shuffled = []
+    for i in range(0, len(by_body[0]), 3):
+        shuffled.append(by_body[0][i : i + 3] + by_body[1][i : i + 3])
+    out = _run(StateEstimator(task, PERIOD), shuffled)
+    assert sorted(out) == sorted(in_order)
+    for t in in_order:
+        np.testing.assert_array_equal(out[t], in_order[t])
+
+
+def test_a_gap_restarts_the_velocity_and_duplicates_are_ignored() -> None:
+    task, samples, _ = _episode("car_balance", ticks=10)
+    est = StateEstimator(task, PERIOD, max_gap=0.25)
+    _run(est, samples)
+    body, t, p, q = samples[-1][0]
+    assert est.add(body, t, p, q) == []
+    later = [[(b, t + 2_000_000_000, p2 + 0.1, q2) for b, _, p2, q2 in samples[-1]]]
+    (fresh,) = _run(est, later).values()
+    assert fresh[1] == 0.0 and fresh[3] == 0.0
+
+
+def test_noise_is_seeded_and_only_on_measured_dims() -> None:
+    task, samples, truth = _episode("car_balance", ticks=10)
+    noisy = _run(StateEstimator(task, PERIOD, noise_std=[0.01, 0, 0.01, 0], seed=3), samples)
+    again = _run(StateEstimator(task, PERIOD, noise_std=[0.01, 0, 0.01, 0], seed=3), samples)
+    assert all(np.array_equal(noisy[t], again[t]) for t in noisy)
+    err = np.array([noisy[t][0] - truth[t][0] for t in truth])
+    assert 0.003 < np.std(err) < 0.03
+    with pytest.raises(ValueError):
+        StateEstimator(task, PERIOD, noise_std=[0.01])
+
+
+def test_pose_topic() -> None:
+    assert pose_topic("/vrpn_mocap/", "car") == "/vrpn_mocap/car/pose"
