@@ -4,6 +4,7 @@
 learner:
   ros__parameters:
     reset_service: /sim/reset
-    teacher_timeout: 0.5
+    # Lockstep: the oracle answers every state; waiting long only matters if it died.
+    teacher_timeout: 5.0
     correction_max_age: 0.2
     checkpoint_dir: checkpoints

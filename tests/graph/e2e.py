@@ -1,0 +1,51 @@
+"""Helpers of the end-to-end graph tests: run `bringup` phases, read their episodes."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+from tests.rosgraph import RosGraph
+
+PHASE_TIMEOUT_S = 420.0
+EVAL_EPISODES = 10
+SUCCESSES_NEEDED = 8
+"""Success criterion of the car task: the car centred (|x| < 3 cm) and nearly still
+(|xdot| < 3 cm/s) within the 50 s episode, in at least 8 of 10 evaluation episodes."""
+
+
+def run_phase(graph: RosGraph, checkpoint_dir: Path, *flags: str) -> list[dict[str, str]]:
+    """One `bringup` run to its end; returns the episodes it added to episodes.csv."""
+    log = checkpoint_dir / "episodes.csv"
+    before = len(read_episodes(log))
+    proc = graph.spawn(["bringup", "--checkpoint-dir", str(checkpoint_dir), *flags], name="bringup")
+    try:
+        status = proc.popen.wait(PHASE_TIMEOUT_S)
+    except Exception:
+        proc.stop()
+        raise
+    assert status == 0, f"bringup {' '.join(flags)} failed ({status}):\n{proc.log()[-6000:]}"
+    return read_episodes(log)[before:]
+
+
+def read_episodes(path: Path) -> list[dict[str, str]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def successes(episodes: list[dict[str, str]]) -> int:
+    return sum(e["success"] == "True" for e in episodes)
+
+
+def corrections(episodes: list[dict[str, str]]) -> int:
+    return sum(int(e["corrections"]) for e in episodes)
+
+
+def with_policy_of(source: Path, target: Path) -> Path:
+    """A fresh checkpoint folder holding only the taught pi_o of `source`."""
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copy(source / "policy.pt", target / "policy.pt")
+    return target
