@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt32
 
@@ -53,7 +54,7 @@ def test_bad_input_in_a_live_graph(graph, tmp_path) -> None:
         graph.subscription(LearnerStatus, "/taspl/status") as status,
         graph.subscription(DiagnosticArray, "/diagnostics") as diagnostics,
         graph.subscription(UInt32, "/sim/rejected_commands") as sim_rejected,
-        graph.subscription(JointState, "/joint_states") as joint_states,
+        graph.subscription(JointState, "/joint_states", qos_profile_sensor_data) as joint_states,
         graph.subscription(Float64MultiArray, "/forward_position_controller/commands") as commands,
     ):
         graph.wait_until(lambda: len(status) > 5, 90, "the learner acting in real time")

@@ -217,14 +217,14 @@ class Learner(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_state(self, msg: TaskState) -> None:
+        s = self._valid_state(msg)
+        if s is None:
+            return
         if self.resetting:
             self._held = msg
             return
         if _stamp_key(msg.header.stamp) < self._episode_start:
             return  # from before the reset
-        s = self._valid_state(msg)
-        if s is None:
-            return
         if self.wait_for_teacher:
             self.pending = msg
             if _stamp_key(msg.header.stamp) in self._corrections:
