@@ -32,7 +32,7 @@ $(BUILD_OK): $(VENV_OK) $(WS_INPUTS) scripts/setup.sh
 	@scripts/setup.sh build
 
 demo: setup
-	@$(RUN) scripts/demo.sh
+	@$(RUN) scripts/demo.sh $(DEMO_ARGS)
 
 lint: setup
 	@$(RUN) ruff check . && ruff format --check .

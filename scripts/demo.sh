@@ -1,11 +1,10 @@
 #!/usr/bin/env bash
-# The demo: two ROS 2 processes exchange taspl_msgs over real DDS on a private,
-# localhost-only domain, and the round-trip latency is printed.
+# make demo: the headless teaching demo on a private, localhost-only ROS domain.
+# Extra arguments go to `demo` (demo --help lists them), e.g.
+#   make demo DEMO_ARGS="--teacher keyboard --viewer"
 set -euo pipefail
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 101 ))}"
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 echo "demo: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery on localhost only"
-dds_roundtrip echo &
-echo_pid=$!
-trap 'kill -INT $echo_pid 2>/dev/null; wait $echo_pid 2>/dev/null || true' EXIT
-dds_roundtrip ping --count "${DEMO_COUNT:-2000}" --rate 500
+exec demo --out "${DEMO_OUT:-report}" "$@"

@@ -29,6 +29,7 @@ setup(
             "bringup = taspl_core.nodes.bringup:main",
             "learner = taspl_core.nodes.learner:main",
             "retrain = taspl_core.nodes.retrain:main",
+            "demo = taspl_core.nodes.demo:main",
             "bench = taspl_core.bench.cli:main",
         ],
     },

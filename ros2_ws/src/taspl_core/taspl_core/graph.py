@@ -48,6 +48,8 @@ class GraphOptions:
     """The learner stops the graph after this many episodes; 0 runs until Ctrl-C."""
     explore_steps: int = -1
     """Random steps that seed f before `mode` starts; -1 keeps the learner's configured N_e."""
+    viewer: bool = False
+    """Open the MuJoCo viewer (needs a display); its keys reach the keyboard teacher."""
 
     def __post_init__(self) -> None:
         _choose("task", self.task, TASKS)
@@ -138,7 +140,13 @@ def describe_graph(
             node(
                 "taspl_sim",
                 "sim",
-                {**task, "mode": sim_mode, "control_period_s": 1.0 / rate, "seed": opts.seed},
+                {
+                    **task,
+                    "mode": sim_mode,
+                    "control_period_s": 1.0 / rate,
+                    "seed": opts.seed,
+                    "viewer": opts.viewer,
+                },
             )
         )
     specs.append(

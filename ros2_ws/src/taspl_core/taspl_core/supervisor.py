@@ -51,8 +51,11 @@ class Supervisor:
         resolve: Callable[[NodeSpec], Path],
         env: dict[str, str] | None = None,
         log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
+        log_dir: Path | None = None,
     ) -> None:
+        """`log_dir`: write each node's output to <log_dir>/<name>.log instead of the terminal."""
         self.resolve = resolve
+        self.log_dir = log_dir
         self.env = dict(os.environ if env is None else env)
         self.log = log
         self.running: list[Running] = []
@@ -60,15 +63,24 @@ class Supervisor:
         self._stop_requested = False
 
     def start(self, specs: Sequence[NodeSpec]) -> None:
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in specs:
             cmd = node_command(spec, self.resolve(spec), self.params_dir)
+            output = None
+            if self.log_dir is not None and not spec.interactive:
+                output = (self.log_dir / f"{spec.name}.log").open("ab")
             popen = subprocess.Popen(
                 cmd,
                 env=self.env,
                 # Only the interactive node (the keyboard) gets the terminal.
                 stdin=None if spec.interactive else subprocess.DEVNULL,
+                stdout=output,
+                stderr=subprocess.STDOUT if output else None,
                 start_new_session=not spec.interactive,
             )
+            if output is not None:
+                output.close()
             self.running.append(Running(spec, popen))
             self.log(f"[bringup] started {spec.executable} as {spec.name} (pid {popen.pid})")
 
@@ -90,6 +102,9 @@ class Supervisor:
                 status = first.popen.returncode
                 verdict = "finished" if status == 0 else f"died with status {status}"
                 self.log(f"[bringup] {first.spec.name} {verdict}; stopping the whole graph")
+                if status != 0 and self.log_dir is not None:
+                    tail = (self.log_dir / f"{first.spec.name}.log").read_text(errors="replace")
+                    self.log(f"[bringup] last output of {first.spec.name}:\n{tail[-3000:]}")
                 break
             time.sleep(poll_s)
         self.stop()

@@ -27,7 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, UInt32
+from std_msgs.msg import Float64MultiArray, Header, Int32, UInt32
 
 from taspl_core.nodes.runner import spin_node
 from taspl_core.robot import JOINT_NAMES
@@ -75,6 +75,7 @@ class Sim(Node):
         self.offset_ns = 0
         self.started = False
         self.viewer = None
+        self._viewer_keys = None
         qos = LOCKSTEP_QOS if self.lockstep else SENSOR_QOS
         self._build(p["task"], p["variant"])
         self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
@@ -279,7 +280,14 @@ class Sim(Node):
             return
         import mujoco.viewer
 
-        self.viewer = mujoco.viewer.launch_passive(self.world.model, self.world.data)
+        # Keys pressed in the viewer window go to the keyboard teacher (taspl_teleop).
+        if self._viewer_keys is None:
+            self._viewer_keys = self.create_publisher(Int32, "/taspl/viewer_key", 10)
+        self.viewer = mujoco.viewer.launch_passive(
+            self.world.model,
+            self.world.data,
+            key_callback=lambda key: self._viewer_keys.publish(Int32(data=int(key))),
+        )
 
 
 def _header(now: Time, frame_id: str) -> Header:

@@ -1,0 +1,160 @@
+"""demo: teach the simulated iiwa, change its dynamics, reuse what it learned; write a report.
+
+    demo --out report            the whole story, headless, with the simulated teacher
+    demo --out report --quick    a short version (the CI runs it)
+
+Phases, each a run of the whole graph in lockstep: car balancing (explore,
+teach with the oracle, execute), the push and pivot-moved variants (pi_o
+reused, only f relearned, no corrections), then object pulling taught and
+reused with a longer string. The report folder gets the figures, a
+summary.md of them, the bags and the checkpoints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from taspl_core.demo import Phase, phase_dirs, phases, run_phase
+from taspl_core.nodes.bag_info import project_typestore
+from taspl_core.nodes.bringup import executable_path, share_dir
+from taspl_core.report import describe, episode_paths, learning_curve, puck_paths, variant_returns
+from taspl_core.tasks import make_task
+
+EVAL = 10
+"""Episodes of a reuse phase that are evaluated: its last ones, after f has been relearned."""
+
+
+def _log(line: str) -> None:
+    if "[bringup] started" not in line and "finished; stopping" not in line:
+        print(line, file=sys.stderr, flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, default=Path("report"), help="report folder")
+    parser.add_argument("--quick", action="store_true", help="fewer episodes per phase (CI)")
+    parser.add_argument(
+        "--teacher",
+        choices=("oracle", "keyboard", "joystick"),
+        default="oracle",
+        help="who teaches: the simulated teacher (lockstep), or you (real time)",
+    )
+    parser.add_argument(
+        "--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)"
+    )
+    args = parser.parse_args(argv)
+    report = args.out
+    report.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("OMP_NUM_THREADS", "1")
+
+    start = time.monotonic()
+    results: dict[str, list[dict[str, str]]] = {}
+    plan = phases(0.4 if args.quick else 1.0, args.teacher, args.viewer)
+    for i, phase in enumerate(plan, 1):
+        print(f"\n== phase {i}/{len(plan)}: {phase.title}", flush=True)
+        rate = make_task(phase.options.task).control_rate
+        results[phase.name] = run_phase(phase, report, share_dir, executable_path, rate, env, _log)
+        print(f"   {describe(results[phase.name])}", flush=True)
+
+    figures = write_figures(report, plan, results)
+    summary = write_summary(report, plan, results, figures, time.monotonic() - start)
+    print(f"\nReport: {report.resolve()}")
+    print(f"  {summary.name}: what each phase did, with the numbers")
+    for fig in figures:
+        print(f"  {fig.name}")
+    print("  bags/, checkpoints/: the recorded runs and the models (retrain, bag_info read them)")
+    return 0
+
+
+def _tail(rows: list[dict[str, str]], mode: str) -> list[dict[str, str]]:
+    return [r for r in rows if r["mode"] == mode][-EVAL:]
+
+
+def write_figures(report: Path, plan: list[Phase], results: dict) -> list[Path]:
+    figures = [
+        learning_curve(
+            results["car_teach"],
+            "Car balancing taught by the oracle",
+            report / "car_learning_curve.png",
+        ),
+        variant_returns(
+            {
+                "nominal": _tail(results["car_execute"], "execute"),
+                "push": _tail(results["car_push"], "relearn_dynamics"),
+                "pivot moved": _tail(results["car_pivot_moved"], "relearn_dynamics"),
+            },
+            "Car balancing: taught pi_o, f relearned per variant",
+            report / "car_variants.png",
+        ),
+        learning_curve(
+            results["puck_teach"],
+            "Object pulling taught by the oracle",
+            report / "puck_learning_curve.png",
+        ),
+    ]
+    task = make_task("object_pulling")
+    store = project_typestore()
+    runs = {}
+    for name, label in (("puck_teach", "string 0.25 m"), ("puck_long_string", "string 0.40 m")):
+        phase = next(p for p in plan if p.name == name)
+        pucks, tools = episode_paths(phase_dirs(report, phase)[1], store)
+        if pucks:
+            runs[label] = (pucks[-1], tools[-1] if tools else pucks[-1][:0])
+    figures.append(
+        puck_paths(
+            runs,
+            task.reference.points,
+            task.geometry.obstacles,
+            "Puck and tool paths, last episode of each",
+            report / "puck_paths.png",
+        )
+    )
+    return figures
+
+
+def write_summary(
+    report: Path, plan: list[Phase], results: dict, figures: list[Path], seconds: float
+) -> Path:
+    lines = [
+        "# TaSPL-ROS demo report",
+        "",
+        f"Run took {seconds / 60:.1f} min. Every phase ran the whole ROS 2 graph (sim, tracker,",
+        "cartesian_controller, teacher, learner, recorder) in lockstep with fixed seeds.",
+        "",
+        "| phase | what | result |",
+        "|---|---|---|",
+    ]
+    for phase in plan:
+        lines.append(f"| {phase.name} | {phase.title} | {describe(results[phase.name])} |")
+    lines += [
+        "",
+        "Reuse phases start from the taught pi_o alone: f is learned from scratch in the changed",
+        "world (random exploration, then online while acting) and no corrections are given.",
+        f"Their evaluation is their last {EVAL} episodes:",
+        "",
+    ]
+    for name, mode in (
+        ("car_execute", "execute"),
+        ("car_push", "relearn_dynamics"),
+        ("car_pivot_moved", "relearn_dynamics"),
+        ("puck_long_string", "relearn_dynamics"),
+    ):
+        lines.append(f"- {name}: {describe(_tail(results[name], mode))}")
+    lines += ["", "## Figures", ""]
+    for fig in figures:
+        lines += [f"![{fig.stem}]({fig.name})", ""]
+    path = report / "summary.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+if __name__ == "__main__":
+    sys.exit(main())

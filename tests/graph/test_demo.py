@@ -1,0 +1,49 @@
+"""The short demo runs through, and its report holds the run's own figures and numbers."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.graph, pytest.mark.learning]
+FIGURES = [
+    "car_learning_curve.png",
+    "car_variants.png",
+    "puck_learning_curve.png",
+    "puck_paths.png",
+]
+
+
+def test_quick_demo_writes_its_report(graph, tmp_path: Path) -> None:
+    report = tmp_path / "report"
+    run = subprocess.run(
+        ["demo", "--quick", "--out", str(report)],
+        env=graph.env,
+        capture_output=True,
+        text=True,
+        timeout=1500,
+    )
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-6000:]
+    assert f"Report: {report.resolve()}" in run.stdout
+    for name in FIGURES:
+        image = matplotlib.image.imread(report / name)
+        assert image.shape[0] > 200 and image.shape[1] > 300, name
+        assert np.std(image) > 0.05, f"{name} is blank"
+    summary = (report / "summary.md").read_text()
+    for phase in (
+        "car_teach",
+        "car_execute",
+        "car_push",
+        "car_pivot_moved",
+        "puck_teach",
+        "puck_long_string",
+    ):
+        row = next(line for line in summary.splitlines() if line.startswith(f"| {phase} |"))
+        assert re.search(r"\d+ episodes, return -?\d+\.\d", row), row
+        assert (report / "bags" / phase / "metadata.yaml").exists(), phase
+    assert (report / "checkpoints" / "car_teach" / "policy.pt").exists()

@@ -1,0 +1,57 @@
+"""Object pulling end to end: taught by the oracle, then run with a longer string.
+
+Criterion: the mean Hausdorff distance between the puck's path and the
+reference path over the evaluation episodes stays under HAUSDORFF_BOUND_M
+for the taught pi_o. For scale: the closed-form expert acting through the
+true dynamics reaches 0.090 m (0.25 m string), docs/robot-world.md.
+
+With the 0.40 m string, pi_o reused with f relearned does not yet meet that
+bound in the graph (its paths stay at ~0.166 m: the puck barely leaves the
+start); the test checks that the reuse runs end to end with no corrections
+and measures the metric, and the gap is an open item of the issue.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.graph.e2e import corrections, run_phase, with_policy_of
+
+pytestmark = [pytest.mark.graph, pytest.mark.learning]
+HAUSDORFF_BOUND_M = 0.15
+EVAL = 5
+
+
+def mean_hausdorff(episodes: list[dict[str, str]]) -> float:
+    return float(np.mean([float(e["metric"]) for e in episodes]))
+
+
+def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> None:
+    online = tmp_path / "online"
+    taught = run_phase(
+        graph,
+        online,
+        *("--task", "object_pulling", "--teacher", "oracle", "--mode", "teach", "--episodes", "9"),
+    )
+    assert corrections(taught) > 0
+    executed = run_phase(
+        graph,
+        online,
+        *("--task", "object_pulling", "--teacher", "none", "--mode", "execute", "--load", "both"),
+        *("--explore-steps", "0", "--episodes", str(EVAL)),
+    )
+    assert mean_hausdorff(executed) < HAUSDORFF_BOUND_M, executed
+
+    reused = run_phase(
+        graph,
+        with_policy_of(online, tmp_path / "long_string"),
+        *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
+        *("--mode", "relearn_dynamics", "--load", "policy", "--episodes", "6"),
+    )
+    last = [e for e in reused if e["mode"] == "relearn_dynamics"]
+    assert last, reused
+    assert all(np.isfinite(float(e["metric"])) for e in last)
+    assert corrections(reused) == 0
