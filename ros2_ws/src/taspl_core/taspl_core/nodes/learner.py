@@ -34,6 +34,7 @@ from taspl_msgs.srv import ModelIO, ResetEpisode, SetMode
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 THROTTLE_S = 2.0
 MAX_PENDING_CORRECTIONS = 200
+RESET_RETRY_S = 3.0
 
 
 def _stamp_key(stamp) -> tuple[int, int]:
@@ -79,6 +80,8 @@ class Learner(Node):
         self.episode_number = 0
         self.episode: Episode | None = None
         self.resetting = False
+        self._reset_future = None
+        self._reset_retry = None
         self._held: TaskState | None = None
         self._episode_start = (0, 0)
         self.pending: TaskState | None = None
@@ -337,10 +340,34 @@ class Learner(Node):
         if not self.reset_client.wait_for_service(timeout_sec=10.0):
             self.get_logger().error(f"no reset service {self.reset_client.srv_name}; stopping")
             raise SystemExit(1)
+        self._send_reset()
+
+    def _send_reset(self) -> None:
+        """Ask for the reset; ask again if no reply comes (a reply sent before the
+        server matched this client's reader is lost, a known DDS start-up race)."""
+        self._cancel_reset_retry()
         request = ResetEpisode.Request(seed=self.seed * 100_003 + self.episode_number)
-        self.reset_client.call_async(request).add_done_callback(self._reset_done)
+        self._reset_future = self.reset_client.call_async(request)
+        self._reset_future.add_done_callback(self._reset_done)
+        self._reset_retry = self.create_timer(RESET_RETRY_S, self._reset_late)
+
+    def _reset_late(self) -> None:
+        if self.resetting and self._reset_future is not None and not self._reset_future.done():
+            self.reset_client.remove_pending_request(self._reset_future)
+            self.get_logger().warning(f"no reply from {self.reset_client.srv_name}; asking again")
+            self._send_reset()
+        else:
+            self._cancel_reset_retry()
+
+    def _cancel_reset_retry(self) -> None:
+        if self._reset_retry is not None:
+            self.destroy_timer(self._reset_retry)
+            self._reset_retry = None
 
     def _reset_done(self, future) -> None:
+        if future is not self._reset_future or future.cancelled():
+            return
+        self._cancel_reset_retry()
         response = future.result()
         if not response.success:
             self.get_logger().error(f"reset failed: {response.message}")

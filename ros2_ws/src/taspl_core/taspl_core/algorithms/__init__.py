@@ -1,0 +1,1 @@
+"""The learning algorithms of the thesis and their baselines."""

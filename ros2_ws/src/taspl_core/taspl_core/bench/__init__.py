@@ -1,0 +1,1 @@
+"""`bench`: the thesis's Gymnasium experiments as a command (grid, table, plots)."""

@@ -1,0 +1,188 @@
+"""`bench`: run the thesis's Gymnasium experiments, one cell or a grid, across cores.
+
+    bench --algorithm piloting tips --env CartPole-v1 --variant fn mph --seeds 10 --out DIR
+
+Each (algorithm, env, fdm, seed) is one run: teach in the original
+environment, then reuse in every --variant (and/or the --set change). Writes
+DIR/summary.csv, DIR/table.md (thesis Table I), DIR/curves/*.json and
+DIR/curves_<env>_<variant>.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing as mp
+import os
+import sys
+from itertools import product
+from pathlib import Path
+
+from tqdm import tqdm
+
+from taspl_core.bench import plots, table
+from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant, run
+from taspl_core.dynamics import FDM_STRATEGIES
+from taspl_core.gym_tasks import ORIGINAL, TASKS, parse_sets
+
+QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 500}
+"""--quick: small enough for CI (one CartPole cell takes a few seconds)."""
+
+COLUMNS = [
+    "algorithm",
+    "env",
+    "variant",
+    "fdm",
+    "seed",
+    "final_return",
+    "steps_to_return",
+    "target_return",
+    "teach_steps",
+    "teach_corrections",
+    "teach_feedback_rate",
+    "reuse_steps",
+    "reuse_corrections",
+    "explore_steps",
+]
+
+
+def _split(values: list[str]) -> list[str]:
+    """Grid flags take several values, space- or comma-separated."""
+    return [v for item in values for v in item.split(",") if v]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--algorithm",
+        nargs="+",
+        default=["piloting"],
+        help=f"one or more of: {', '.join(ALGORITHMS)}",
+    )
+    p.add_argument(
+        "--env", nargs="+", default=["CartPole-v1"], help=f"one or more of: {', '.join(TASKS)}"
+    )
+    p.add_argument(
+        "--variant",
+        nargs="*",
+        default=[],
+        help="changed environments to reuse the policy in (thesis §5-2 names, "
+        "e.g. fn mph; 'all' for every variant of the env)",
+    )
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="physics parameters of the changed environment (applied on top of "
+        "each --variant, or as a variant of its own)",
+    )
+    p.add_argument(
+        "--fdm", nargs="+", default=["offline"], help=f"FDM strategies: {', '.join(FDM_STRATEGIES)}"
+    )
+    p.add_argument(
+        "--reuse-fdm",
+        nargs="*",
+        default=[],
+        help="FDM strategies in the changed environments, if not the same as --fdm",
+    )
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per cell")
+    p.add_argument("--seed-offset", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel workers")
+    p.add_argument("--quick", action="store_true", help=f"short runs for CI: {QUICK}")
+    p.add_argument("--teach-steps", type=int, help="override the env's teaching steps")
+    p.add_argument("--reuse-steps", type=int, help="override the env's reuse steps")
+    p.add_argument("--eval-episodes", type=int, help="evaluation episodes per point")
+    return p
+
+
+def _variants(env: str, names: list[str], sets: dict[str, float]) -> tuple[Variant, ...]:
+    if names == ["all"]:
+        names = list(TASKS[env].variants)
+    if not names and sets:
+        names = [ORIGINAL]
+    return tuple(Variant(n, sets) for n in names)
+
+
+def make_specs(args: argparse.Namespace) -> list[RunSpec]:
+    overrides: dict[str, int] = dict(QUICK) if args.quick else {}
+    for key in ("teach_steps", "reuse_steps", "eval_episodes"):
+        if getattr(args, key) is not None:
+            overrides[key] = getattr(args, key)
+    sets = parse_sets(_split(args.set))
+    specs = []
+    grid = product(
+        _split(args.algorithm), _split(args.env), _split(args.fdm), _split(args.reuse_fdm) or [""]
+    )
+    for algo, env, fdm, reuse_fdm in grid:
+        if env not in TASKS:
+            raise ValueError(f"unknown environment {env!r}; valid: {', '.join(TASKS)}")
+        variants = _variants(env, _split(args.variant), sets)
+        for seed in range(args.seed_offset, args.seed_offset + args.seeds):
+            spec = RunSpec(algo, env, fdm, seed, variants, overrides, reuse_fdm)
+            specs.append(spec.validate())
+    return specs
+
+
+def _unique(items: list[dict]) -> list[dict]:
+    """One entry per (algorithm, env, variant, fdm, seed): with several --reuse-fdm values
+    each run teaches the same original policy again, deterministically, so keep it once."""
+    seen: dict[tuple, dict] = {}
+    for item in items:
+        key = (item["algorithm"], item["env"], item["variant"], item["fdm"], item["seed"])
+        seen.setdefault(key, item)
+    return list(seen.values())
+
+
+def write_outputs(out: Path, rows: list[dict], curves: list[dict]) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    rows, curves = _unique(rows), _unique(curves)
+    rows = sorted(rows, key=lambda r: (r["algorithm"], r["env"], r["fdm"], r["variant"], r["seed"]))
+    with open(out / "summary.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "table.md").write_text(table.render(rows, curves))
+    cdir = out / "curves"
+    cdir.mkdir(exist_ok=True)
+    for c in curves:
+        name = f"{c['algorithm']}_{c['env']}_{c['variant']}_{c['fdm']}_s{c['seed']}.json"
+        (cdir / name.replace("/", "_")).write_text(json.dumps(c))
+    plots.plot_curves(curves, out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        specs = make_specs(args)
+    except ValueError as err:
+        print(f"bench: {err}", file=sys.stderr)
+        return 2
+    rows: list[dict] = []
+    curves: list[dict] = []
+    jobs = max(1, min(args.jobs, len(specs)))
+    bar = tqdm(total=len(specs), desc="bench runs", unit="run")
+    if jobs == 1:
+        outputs = map(run, specs)
+    else:
+        pool = mp.get_context("spawn").Pool(jobs)
+        outputs = pool.imap_unordered(run, specs)
+    for output in outputs:
+        rows += output.rows
+        curves += output.curves
+        bar.update(1)
+    bar.close()
+    if jobs > 1:
+        pool.close()
+        pool.join()
+    write_outputs(args.out, rows, curves)
+    print((args.out / "table.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

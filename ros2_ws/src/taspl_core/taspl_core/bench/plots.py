@@ -1,0 +1,48 @@
+"""Learning curves with the feedback rate, as thesis Figs. 6-4 to 6-9."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+
+def plot_curves(curves: list[dict], out_dir: Path) -> list[Path]:
+    """One PNG per (env, variant): return mean ± sd over seeds, and the feedback rate.
+
+    The x axis counts every environment step, random-exploration ones included
+    (the curves of an offline-learned FDM start after its N_e steps, as in Fig. 6-3).
+    """
+    grouped: dict[tuple, dict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
+    for c in curves:
+        grouped[(c["env"], c["variant"])][f"{c['algorithm']} ({c['fdm']} FDM)"].append(c)
+    paths = []
+    for (env, variant), series in sorted(grouped.items()):
+        fig, (ax, ax_fb) = plt.subplots(
+            2, 1, figsize=(6.4, 4.8), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+        )
+        for label, runs in sorted(series.items()):
+            n = min(len(r["returns"]) for r in runs)
+            x = np.asarray(runs[0]["steps"][:n]) + runs[0]["explore_steps"]
+            ret = np.array([r["returns"][:n] for r in runs])
+            fb = np.array([r["feedback_rate"][:n] for r in runs])
+            mean, sd = ret.mean(0), ret.std(0)
+            (line,) = ax.plot(x, mean, label=f"{label}, {len(runs)} seeds")
+            ax.fill_between(x, mean - sd, mean + sd, color=line.get_color(), alpha=0.2)
+            ax_fb.plot(x, fb.mean(0), color=line.get_color())
+        ax.set_title(f"{env} - {variant}")
+        ax.set_ylabel("evaluation return")
+        ax.legend(fontsize=7)
+        ax_fb.set_ylabel("feedback rate")
+        ax_fb.set_xlabel("environment steps (incl. random exploration)")
+        fig.tight_layout()
+        path = out_dir / f"curves_{env}_{variant}.png".replace("/", "_")
+        fig.savefig(path, dpi=80)
+        plt.close(fig)
+        paths.append(path)
+    return paths

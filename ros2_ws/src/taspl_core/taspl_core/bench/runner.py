@@ -1,0 +1,275 @@
+"""One bench run: teach in the original environment, then reuse in each changed one.
+
+A run is one (algorithm, env, fdm, seed). It teaches the policy in the original
+environment with the simulated teacher, then, for each requested variant,
+starts from a copy of that policy in the changed environment with the FDM
+obtained by the chosen strategy. There PILOTING gets no teacher (pi_o frozen,
+only f learns) while TIPS keeps its teacher and its corrections are counted,
+as in thesis Table I.
+"""
+
+from __future__ import annotations
+
+import copy
+import zlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from taspl_core.algorithms import bco, modified_tips, offline_taspl, piloting, tips
+from taspl_core.algorithms.piloting import Result
+from taspl_core.config import EnvDefaults, env_defaults
+from taspl_core.demos import collect_state_demos
+from taspl_core.dynamics import Dynamics, check_strategy, set_torch_threads
+from taspl_core.gym_tasks import ORIGINAL, TaskEnv, get_task, resolve_params
+from taspl_core.teachers import make_teacher
+
+
+def check_algorithm(name: str) -> str:
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; valid: {', '.join(ALGORITHMS)}")
+    return name
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A changed environment: a §5-2 variant name and/or --set overrides."""
+
+    name: str
+    overrides: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        if not self.overrides:
+            return self.name
+        sets = ",".join(f"{k}={v:g}" for k, v in sorted(self.overrides.items()))
+        return sets if self.name == ORIGINAL else f"{self.name}+{sets}"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    algorithm: str
+    env: str
+    fdm: str
+    seed: int
+    variants: tuple[Variant, ...] = ()
+    overrides: dict[str, int] = field(default_factory=dict)
+    """EnvDefaults overrides, e.g. teach_steps, reuse_steps, eval_episodes."""
+    reuse_fdm: str = ""
+    """FDM strategy in the changed environments when it differs from `fdm` (Fig. 6-9:
+    the policy taught one way, only f obtained another way)."""
+
+    @property
+    def changed_fdm(self) -> str:
+        return self.reuse_fdm or self.fdm
+
+    def validate(self) -> RunSpec:
+        check_algorithm(self.algorithm)
+        task = get_task(self.env)
+        for strategy in (self.fdm, self.changed_fdm):
+            check_strategy(strategy)
+            if strategy == "true" and not task.has_true_dynamics:
+                TaskEnv(self.env).true_dynamics()
+        for v in self.variants:
+            resolve_params(self.env, v.name, v.overrides)
+        return self
+
+
+@dataclass
+class RunOutput:
+    rows: list[dict]
+    curves: list[dict]
+
+
+def _row(spec: RunSpec, variant: str, target: float, result, teach) -> dict:
+    reuse = result is not teach
+    fdm = _fdm_label(spec, reuse)
+    steps_to = result.curve.steps_to(target)
+    return {
+        "algorithm": spec.algorithm,
+        "env": spec.env,
+        "variant": variant,
+        "fdm": fdm,
+        "seed": spec.seed,
+        "final_return": round(result.curve.final(), 3),
+        "steps_to_return": "" if steps_to is None else steps_to,
+        "target_return": target,
+        "teach_steps": teach.steps,
+        "teach_corrections": teach.corrections,
+        "teach_feedback_rate": round(teach.corrections / max(teach.steps, 1), 4),
+        "reuse_steps": result.steps if reuse else 0,
+        "reuse_corrections": result.corrections if reuse else 0,
+        "explore_steps": result.explore_steps,
+    }
+
+
+@dataclass
+class Context:
+    """What one run's phases share."""
+
+    spec: RunSpec
+    cfg: EnvDefaults
+    rng: np.random.Generator
+    original: TaskEnv
+
+
+def _teach_interactive(algo, ctx: Context, env: TaskEnv, eval_env: TaskEnv):
+    dynamics = Dynamics(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
+    teacher = make_teacher(
+        env, ctx.original, ctx.cfg.teacher, np.random.default_rng(ctx.spec.seed + 1)
+    )
+    policy = algo.new_policy(env, ctx.cfg)
+    result = algo.run(
+        env,
+        eval_env,
+        policy,
+        dynamics,
+        teacher,
+        ctx.cfg.teach_steps,
+        ctx.cfg,
+        ctx.spec.seed,
+    )
+    return (policy, dynamics.fdm), result
+
+
+def _reuse_interactive(
+    algo, with_teacher: bool, ctx: Context, state, env: TaskEnv, eval_env: TaskEnv, seed: int
+) -> Result:
+    policy, fdm = state
+    rng = np.random.default_rng(seed)
+    dynamics = Dynamics(env, ctx.spec.changed_fdm, ctx.cfg, rng, init_from=fdm)
+    teacher = None
+    if with_teacher:
+        teacher = make_teacher(env, ctx.original, ctx.cfg.teacher, np.random.default_rng(seed + 1))
+    return algo.run(
+        env,
+        eval_env,
+        copy.deepcopy(policy),
+        dynamics,
+        teacher,
+        ctx.cfg.reuse_steps,
+        ctx.cfg,
+        seed,
+    )
+
+
+def _demos(ctx: Context, env: TaskEnv):
+    return collect_state_demos(env, ctx.cfg.demo_steps, ctx.rng, ctx.spec.seed + 500)
+
+
+def _teach_offline_taspl(ctx: Context, env: TaskEnv, eval_env: TaskEnv):
+    policy = offline_taspl.fit_policy(env, _demos(ctx, env), ctx.cfg, ctx.rng)
+    dynamics = Dynamics(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
+    result = offline_taspl.run(
+        env,
+        eval_env,
+        policy,
+        dynamics,
+        None,
+        ctx.cfg.teach_steps,
+        ctx.cfg,
+        ctx.spec.seed,
+    )
+    return (policy, dynamics.fdm), result
+
+
+def _teach_bco(ctx: Context, env: TaskEnv, eval_env: TaskEnv):
+    agent = bco.Agent(bco.new_policy(env, ctx.cfg), _demos(ctx, env))
+    result = bco.run(env, eval_env, agent, ctx.cfg.teach_steps, ctx.cfg, ctx.spec.seed)
+    return agent, result
+
+
+def _reuse_bco(ctx: Context, agent, env: TaskEnv, eval_env: TaskEnv, seed: int) -> Result:
+    return bco.run(
+        env,
+        eval_env,
+        copy.deepcopy(agent),
+        ctx.cfg.reuse_steps,
+        ctx.cfg,
+        seed,
+    )
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """How an algorithm teaches in the original environment and is reused in a changed one."""
+
+    teach: Any
+    reuse: Any
+    uses_fdm: bool = True
+
+
+ALGORITHMS: dict[str, Algorithm] = {
+    "piloting": Algorithm(
+        lambda ctx, env, ev: _teach_interactive(piloting, ctx, env, ev),
+        lambda ctx, st, env, ev, seed: _reuse_interactive(piloting, False, ctx, st, env, ev, seed),
+    ),
+    "tips": Algorithm(
+        lambda ctx, env, ev: _teach_interactive(tips, ctx, env, ev),
+        lambda ctx, st, env, ev, seed: _reuse_interactive(tips, True, ctx, st, env, ev, seed),
+    ),
+    "offline-taspl": Algorithm(
+        _teach_offline_taspl,
+        lambda ctx, st, env, ev, seed: _reuse_interactive(
+            offline_taspl, False, ctx, st, env, ev, seed
+        ),
+    ),
+    "bco": Algorithm(_teach_bco, _reuse_bco, uses_fdm=False),
+    "modified-tips": Algorithm(
+        lambda ctx, env, ev: _teach_interactive(modified_tips, ctx, env, ev),
+        lambda ctx, st, env, ev, seed: _reuse_interactive(
+            modified_tips, False, ctx, st, env, ev, seed
+        ),
+    ),
+}
+"""piloting and offline-taspl reuse pi_o with no teacher; tips keeps its teacher; bco
+relabels its demonstrations with an IDM learned in the changed environment;
+modified-tips retrains its state-action policy there from its pi_o (Alg. 8), no teacher."""
+
+
+def _variant_seed(spec: RunSpec, variant: Variant) -> int:
+    """The reuse phase's seed: fixed by run seed and variant, whatever else the grid holds."""
+    return spec.seed + 1000 * (1 + zlib.crc32(variant.label.encode()) % 100_000)
+
+
+def _fdm_label(spec: RunSpec, changed: bool) -> str:
+    """The FDM strategy as the tables show it: `teach>reuse` where the two differ; BCO has
+    no FDM (its IDM is always learned from random play)."""
+    if not ALGORITHMS[spec.algorithm].uses_fdm:
+        return "idm"
+    if spec.reuse_fdm and spec.reuse_fdm != spec.fdm:
+        return f"{spec.fdm}>{spec.reuse_fdm}" if changed else spec.fdm
+    return spec.fdm
+
+
+def run(spec: RunSpec) -> RunOutput:
+    """Execute one run; returns its summary rows and learning curves."""
+    set_torch_threads()
+    torch.manual_seed(spec.seed)
+    algo = ALGORITHMS[spec.algorithm]
+    cfg = env_defaults(spec.env, **spec.overrides)
+    ctx = Context(spec, cfg, np.random.default_rng(spec.seed), TaskEnv(spec.env))
+    state, teach = algo.teach(ctx, TaskEnv(spec.env), TaskEnv(spec.env))
+    rows = [_row(spec, ORIGINAL, cfg.target_return, teach, teach)]
+    curves = [_curve(spec, ORIGINAL, teach)]
+    for variant in spec.variants:
+        changed = TaskEnv(spec.env, variant.name, variant.overrides)
+        changed_eval = TaskEnv(spec.env, variant.name, variant.overrides)
+        result = algo.reuse(ctx, state, changed, changed_eval, _variant_seed(spec, variant))
+        rows.append(_row(spec, variant.label, cfg.target(variant.name), result, teach))
+        curves.append(_curve(spec, variant.label, result))
+    return RunOutput(rows, curves)
+
+
+def _curve(spec: RunSpec, variant: str, result) -> dict:
+    return {
+        "algorithm": spec.algorithm,
+        "env": spec.env,
+        "variant": variant,
+        "fdm": _fdm_label(spec, variant != ORIGINAL),
+        "seed": spec.seed,
+        "explore_steps": result.explore_steps,
+        **result.curve.as_dict(),
+    }

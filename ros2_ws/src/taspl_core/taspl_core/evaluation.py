@@ -1,0 +1,65 @@
+"""Evaluation as in the thesis: the return of the current policy, without feedback,
+at regular points of training, and the learning curve those points make."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from taspl_core.gym_tasks import TaskEnv
+
+Act = Callable[[np.ndarray], int]
+
+
+def evaluate(env: TaskEnv, act: Act, episodes: int, seeds: list[int]) -> float:
+    """Mean undiscounted return of `act` over `episodes` episodes started from `seeds`."""
+    total = 0.0
+    for k in range(episodes):
+        s = env.reset(seed=seeds[k % len(seeds)])
+        done = False
+        while not done:
+            s, r, terminated, truncated = env.step(act(s))
+            total += r
+            done = terminated or truncated
+    return total / episodes
+
+
+@dataclass
+class Curve:
+    """Learning curve: evaluation return and feedback rate at each evaluation step."""
+
+    steps: list[int] = field(default_factory=list)
+    returns: list[float] = field(default_factory=list)
+    feedback_rate: list[float] = field(default_factory=list)
+    corrections: list[int] = field(default_factory=list)
+
+    def add(self, step: int, ret: float, rate: float, corrections: int) -> None:
+        self.steps.append(step)
+        self.returns.append(ret)
+        self.feedback_rate.append(rate)
+        self.corrections.append(corrections)
+
+    def steps_to(self, target: float) -> int | None:
+        """First evaluated step whose return reaches `target` (None if never)."""
+        for step, ret in zip(self.steps, self.returns, strict=True):
+            if ret >= target - 1e-9:
+                return step
+        return None
+
+    def final(self) -> float:
+        return self.returns[-1] if self.returns else float("nan")
+
+    def as_dict(self) -> dict[str, list]:
+        return {
+            "steps": self.steps,
+            "returns": self.returns,
+            "feedback_rate": self.feedback_rate,
+            "corrections": self.corrections,
+        }
+
+
+def eval_seeds(run_seed: int, episodes: int) -> list[int]:
+    """The same start states at every evaluation of a run, distinct across runs."""
+    return [100_000 + 1000 * run_seed + k for k in range(episodes)]

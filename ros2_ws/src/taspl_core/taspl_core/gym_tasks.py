@@ -1,0 +1,382 @@
+"""The thesis's Gymnasium tasks, their §5-2 modifications and their true dynamics.
+
+Each modification changes a physics parameter of the real Gymnasium
+environment (an attribute of the unwrapped env, or for LunarLander the module
+constant its step reads); nothing is re-implemented. `--set KEY=VALUE` reaches
+the same parameters. The true forward dynamics model steps a second copy of the
+same environment from a given state, which is what the "true FDM" ablation and
+the simulated teacher use.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.box2d import lunar_lander
+
+from taspl_core.task_spec import TaskSpec
+
+ORIGINAL = "original"
+"""The variant name of the unmodified environment."""
+
+
+@dataclass(frozen=True)
+class GymTask:
+    """A Gymnasium environment as the library sees it.
+
+    `params` are the physics parameters `--set` may change, with their defaults;
+    `variants` are the thesis §5-2 modifications as parameter values.
+    `state_scale` and `delta_scale` are the typical size of each state dim and
+    of its one-step change; they normalise the networks' inputs and outputs.
+    `dead_band` is, per state dim, the smallest difference between two next
+    states the simulated teacher notices: about a quarter of the median spread
+    of the next state over the actions for velocities, half of it for the
+    positions they integrate into, so that a correction never asks to hold a
+    velocity that it only failed to notice.
+    """
+
+    env_id: str
+    spec: TaskSpec
+    params: dict[str, float]
+    variants: dict[str, tuple[str, dict[str, float]]]
+    state_scale: tuple[float, ...]
+    delta_scale: tuple[float, ...]
+    dead_band: tuple[float, ...] = field(default_factory=tuple)
+    action_levels: tuple[float, ...] = field(default_factory=tuple)
+    """For a discretised continuous action: the value of each action index."""
+    has_true_dynamics: bool = True
+
+
+def _cartpole_spec() -> TaskSpec:
+    e_o = (0.02, 0.3, 0.02, 0.5)
+    return TaskSpec(
+        name="CartPole-v1",
+        state_names=("x", "x_dot", "theta", "theta_dot"),
+        observed=(0, 1, 2, 3),
+        num_actions=2,
+        e_o=e_o,
+        weights=(0.0, 1 / e_o[1], 0.0, 1 / e_o[3]),
+    )
+
+
+def _mountaincar_spec() -> TaskSpec:
+    e_o = (0.004, 0.004)
+    return TaskSpec(
+        name="MountainCar-v0",
+        state_names=("position", "velocity"),
+        observed=(0, 1),
+        num_actions=3,
+        e_o=e_o,
+        weights=(0.0, 1 / e_o[1]),
+    )
+
+
+_PENDULUM_LEVELS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+
+
+def _pendulum_spec() -> TaskSpec:
+    e_o = (0.05, 0.05, 2.0)
+    return TaskSpec(
+        name="Pendulum-v1",
+        state_names=("cos_theta", "sin_theta", "theta_dot"),
+        observed=(0, 1, 2),
+        num_actions=len(_PENDULUM_LEVELS),
+        e_o=e_o,
+        weights=(0.0, 0.0, 1 / e_o[2]),
+        action_values=tuple((v,) for v in _PENDULUM_LEVELS),
+    )
+
+
+def _acrobot_spec() -> TaskSpec:
+    e_o = (0.05, 0.05, 0.05, 0.05, 1.5, 2.5)
+    return TaskSpec(
+        name="Acrobot-v1",
+        state_names=("cos1", "sin1", "cos2", "sin2", "theta1_dot", "theta2_dot"),
+        observed=(0, 1, 2, 3, 4, 5),
+        num_actions=3,
+        e_o=e_o,
+        weights=(0.0, 0.0, 0.0, 0.0, 1 / e_o[4], 1 / e_o[5]),
+    )
+
+
+def _lunar_spec() -> TaskSpec:
+    e_o = (0.01, 0.01, 0.05, 0.05, 0.02, 0.1, 0.5, 0.5)
+    return TaskSpec(
+        name="LunarLander-v3",
+        state_names=("x", "y", "vx", "vy", "angle", "angular_velocity", "leg_l", "leg_r"),
+        observed=(0, 1, 2, 3, 4, 5, 6, 7),
+        num_actions=4,
+        e_o=e_o,
+        weights=(0.0, 0.0, 1 / e_o[2], 1 / e_o[3], 0.0, 1 / e_o[5], 0.0, 0.0),
+    )
+
+
+TASKS: dict[str, GymTask] = {
+    "CartPole-v1": GymTask(
+        env_id="CartPole-v1",
+        spec=_cartpole_spec(),
+        params={
+            "masspole": 0.1,
+            "masscart": 1.0,
+            "length": 0.5,
+            "force_mag": 10.0,
+            "gravity": 9.8,
+            "tau": 0.02,
+        },
+        variants={
+            "mph": ("mass of the pole halved, m_p = 0.5", {"masspole": 0.05}),
+            "mpd": ("mass of the pole doubled, m_p = 2", {"masspole": 0.2}),
+            "mch": ("mass of the cart halved, m_c = 0.5", {"masscart": 0.5}),
+            "mcd": ("mass of the cart doubled, m_c = 2", {"masscart": 2.0}),
+            "lh": ("length of the pole halved, l = 0.5", {"length": 0.25}),
+            "ld": ("length of the pole doubled, l = 2", {"length": 1.0}),
+            "fh": ("force on the cart halved, f = 0.5", {"force_mag": 5.0}),
+            "fd": ("force on the cart doubled, f = 2", {"force_mag": 20.0}),
+            "fn": ("force on the cart negative, f = -1", {"force_mag": -10.0}),
+        },
+        state_scale=(1.0, 1.0, 0.1, 1.0),
+        delta_scale=(0.02, 0.2, 0.02, 0.3),
+        dead_band=(0.01, 0.1, 0.01, 0.15),
+    ),
+    "MountainCar-v0": GymTask(
+        env_id="MountainCar-v0",
+        spec=_mountaincar_spec(),
+        params={"force": 0.001, "gravity": 0.0025},
+        variants={"fn": ("force on the car negative, f = -1", {"force": -0.001})},
+        state_scale=(0.5, 0.03),
+        delta_scale=(0.02, 0.002),
+        dead_band=(0.001, 0.0005),
+    ),
+    "Pendulum-v1": GymTask(
+        env_id="Pendulum-v1",
+        spec=_pendulum_spec(),
+        params={
+            "m": 1.0,
+            "l": 1.0,
+            "g": 10.0,
+            "max_torque": 2.0,
+            "max_speed": 8.0,
+            "actuator_gain": 1.0,
+        },
+        variants={
+            "mph": ("mass of the pole reduced, m_p = 0.75", {"m": 0.75}),
+            "mpd": ("mass of the pole increased, m_p = 1.5", {"m": 1.5}),
+            "fh": ("torque reduced, f = 0.75", {"max_torque": 1.5}),
+            "fd": ("torque increased, f = 1.5", {"max_torque": 3.0}),
+            "fn": ("torque negative, f = -1", {"actuator_gain": -1.0}),
+        },
+        state_scale=(0.7, 0.7, 3.0),
+        delta_scale=(0.2, 0.2, 0.8),
+        dead_band=(0.009, 0.012, 0.15),
+        action_levels=_PENDULUM_LEVELS,
+    ),
+    "Acrobot-v1": GymTask(
+        env_id="Acrobot-v1",
+        spec=_acrobot_spec(),
+        params={
+            "LINK_MASS_1": 1.0,
+            "LINK_MASS_2": 1.0,
+            "LINK_LENGTH_1": 1.0,
+            "LINK_LENGTH_2": 1.0,
+            "torque": 1.0,
+        },
+        variants={
+            "mh": (
+                "mass of the links reduced, m1 = m2 = 0.75",
+                {"LINK_MASS_1": 0.75, "LINK_MASS_2": 0.75},
+            ),
+            "mv1": (
+                "mass of the links varied, m1 = 0.8, m2 = 1.2",
+                {"LINK_MASS_1": 0.8, "LINK_MASS_2": 1.2},
+            ),
+            "mv2": (
+                "mass of the links varied, m1 = 1.2, m2 = 0.8",
+                {"LINK_MASS_1": 1.2, "LINK_MASS_2": 0.8},
+            ),
+            "fh": ("torque reduced, f = 0.75", {"torque": 0.75}),
+            "fd": ("torque increased, f = 1.5", {"torque": 1.5}),
+            "fn": ("torque negative, f = -1", {"torque": -1.0}),
+        },
+        state_scale=(0.7, 0.7, 0.7, 0.7, 2.0, 4.0),
+        delta_scale=(0.2, 0.4, 0.4, 0.6, 1.0, 1.5),
+        dead_band=(0.004, 0.011, 0.018, 0.026, 0.06, 0.15),
+    ),
+    "LunarLander-v3": GymTask(
+        env_id="LunarLander-v3",
+        spec=_lunar_spec(),
+        params={
+            "MAIN_ENGINE_POWER": 13.0,
+            "SIDE_ENGINE_POWER": 0.6,
+            "LEG_SPRING_TORQUE": 40.0,
+            "INITIAL_RANDOM": 1000.0,
+        },
+        variants={
+            "mh": ("main engine power reduced, f_MAIN = 10", {"MAIN_ENGINE_POWER": 10.0}),
+            "md": ("main engine power increased, f_MAIN = 16", {"MAIN_ENGINE_POWER": 16.0}),
+            "sh": ("side engine power reduced, f_SIDE = 0.4", {"SIDE_ENGINE_POWER": 0.4}),
+            "sd": ("side engine power increased, f_SIDE = 0.9", {"SIDE_ENGINE_POWER": 0.9}),
+            "sn": ("side engine power negative, f_SIDE = -0.6", {"SIDE_ENGINE_POWER": -0.6}),
+        },
+        state_scale=(0.3, 0.5, 0.5, 0.5, 0.3, 0.3, 0.5, 0.5),
+        delta_scale=(0.01, 0.01, 0.02, 0.03, 0.01, 0.05, 0.1, 0.1),
+        dead_band=(0.004, 0.004, 0.002, 0.005, 0.004, 0.005, 0.5, 0.5),
+        has_true_dynamics=False,
+    ),
+}
+
+
+def get_task(env: str) -> GymTask:
+    """The task named `env`; a clear error listing the valid names otherwise."""
+    if env not in TASKS:
+        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(TASKS)}")
+    return TASKS[env]
+
+
+def resolve_params(
+    env: str, variant: str = ORIGINAL, overrides: dict[str, float] | None = None
+) -> dict[str, float]:
+    """Physics parameters of `variant` of `env` with `overrides` (from --set) on top."""
+    task = get_task(env)
+    params = dict(task.params)
+    if variant != ORIGINAL:
+        if variant not in task.variants:
+            raise ValueError(
+                f"unknown variant {variant!r} for {env}; valid: "
+                f"{', '.join([ORIGINAL, *task.variants])}"
+            )
+        params.update(task.variants[variant][1])
+    for key, value in (overrides or {}).items():
+        if key not in task.params:
+            raise ValueError(
+                f"unknown parameter {key!r} for {env}; valid: {', '.join(task.params)}"
+            )
+        params[key] = float(value)
+    return params
+
+
+def parse_sets(items: list[str] | None) -> dict[str, float]:
+    """`["masspole=1.5", ...]` -> `{"masspole": 1.5}`; rejects malformed items."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError as err:
+            raise ValueError(f"--set {key}: {value!r} is not a number") from err
+    return out
+
+
+def _apply_params(env_id: str, unwrapped: gym.Env, params: dict[str, float]) -> None:
+    """Write the physics parameters into the unwrapped env (and its derived constants)."""
+    if env_id == "CartPole-v1":
+        for key, value in params.items():
+            setattr(unwrapped, key, value)
+        unwrapped.total_mass = unwrapped.masspole + unwrapped.masscart
+        unwrapped.polemass_length = unwrapped.masspole * unwrapped.length
+    elif env_id == "Acrobot-v1":
+        for key, value in params.items():
+            if key == "torque":
+                unwrapped.AVAIL_TORQUE = [-value, 0.0, value]
+            else:
+                setattr(unwrapped, key, value)
+    elif env_id in ("MountainCar-v0", "Pendulum-v1"):
+        for key, value in params.items():
+            if key != "actuator_gain":
+                setattr(unwrapped, key, value)
+
+
+@contextlib.contextmanager
+def _lunar_constants(params: dict[str, float]) -> Iterator[None]:
+    """LunarLander reads its engine powers from module constants: set them for one call."""
+    saved = {key: getattr(lunar_lander, key) for key in params}
+    try:
+        for key, value in params.items():
+            setattr(lunar_lander, key, value)
+        yield
+    finally:
+        for key, value in saved.items():
+            setattr(lunar_lander, key, value)
+
+
+class TaskEnv:
+    """A Gymnasium env with changed physics, indexed discrete actions and float64 states."""
+
+    def __init__(self, env: str, variant: str = ORIGINAL, overrides: dict | None = None):
+        self.task = get_task(env)
+        self.variant = variant
+        self.params = resolve_params(env, variant, overrides)
+        self.spec = self.task.spec
+        self.env = gym.make(self.task.env_id, disable_env_checker=True)
+        self.unwrapped = self.env.unwrapped
+        _apply_params(self.task.env_id, self.unwrapped, self.params)
+
+    def _context(self) -> contextlib.AbstractContextManager:
+        if self.task.env_id == "LunarLander-v3":
+            return _lunar_constants(self.params)
+        return contextlib.nullcontext()
+
+    def env_action(self, a: int) -> int | np.ndarray:
+        """Action index -> what the Gymnasium env takes."""
+        if self.task.action_levels:
+            gain = self.params["actuator_gain"] * self.params["max_torque"]
+            return np.array([gain * self.task.action_levels[a]], dtype=np.float32)
+        return int(a)
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        with self._context():
+            obs, _ = self.env.reset(seed=seed)
+        return np.asarray(obs, dtype=np.float64)
+
+    def step(self, a: int) -> tuple[np.ndarray, float, bool, bool]:
+        with self._context():
+            obs, reward, terminated, truncated, _ = self.env.step(self.env_action(a))
+        return np.asarray(obs, dtype=np.float64), float(reward), terminated, truncated
+
+    def true_dynamics(self) -> ClassicTrueDynamics:
+        """The environment's own physics as an FDM (classic-control tasks only)."""
+        if not self.task.has_true_dynamics:
+            raise ValueError(
+                f"{self.task.env_id} has no true FDM (Box2D worlds cannot be copied); "
+                f"use one of: {', '.join(k for k, t in TASKS.items() if t.has_true_dynamics)}"
+            )
+        return ClassicTrueDynamics(self)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def _state_from_obs(env_id: str) -> Callable[[np.ndarray], np.ndarray]:
+    if env_id == "Pendulum-v1":
+        return lambda s: np.array([np.arctan2(s[1], s[0]), s[2]])
+    if env_id == "Acrobot-v1":
+        return lambda s: np.array([np.arctan2(s[1], s[0]), np.arctan2(s[3], s[2]), s[4], s[5]])
+    return lambda s: np.array(s, dtype=np.float64)
+
+
+class ClassicTrueDynamics:
+    """True FDM: a private copy of the env, put in state s, stepped with action a."""
+
+    def __init__(self, source: TaskEnv):
+        self._source = source
+        self._sim = gym.make(source.task.env_id, disable_env_checker=True).unwrapped
+        _apply_params(source.task.env_id, self._sim, source.params)
+        self._sim.reset(seed=0)
+        self._to_state = _state_from_obs(source.task.env_id)
+
+    def __call__(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        s = np.atleast_2d(s)
+        a = np.broadcast_to(np.asarray(a), (s.shape[0],))
+        out = np.empty_like(s, dtype=np.float64)
+        for i in range(s.shape[0]):
+            self._sim.state = self._to_state(s[i])
+            if hasattr(self._sim, "steps_beyond_terminated"):
+                self._sim.steps_beyond_terminated = None
+            obs = self._sim.step(self._source.env_action(int(a[i])))[0]
+            out[i] = obs
+        return out

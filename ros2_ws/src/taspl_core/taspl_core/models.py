@@ -1,0 +1,216 @@
+"""The two learned models: the task-space policy pi_o and the forward dynamics model f.
+
+Both are small tanh MLPs with fixed input/output scaling, trained by Adam on
+mean squared error. Each also offers a NumPy forward pass over the *same*
+parameter memory (views, no copies), because one decision of the IIDM must
+take tens of microseconds and a PyTorch call alone costs about that.
+
+The FDM predicts the change of the state, s' = s + delta_scale * net(...):
+a step of these simulators moves the state by a few percent of its range, so
+predicting s' directly makes the network learn the identity and drowns the
+action's effect in its error; predicting the scaled change puts the action's
+effect at unit size. (Measured: see docs/library.md.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+
+def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
+    """Linear-tanh stack with a linear head."""
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_dim, width), nn.Tanh()]
+        in_dim = width
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class NumpyMLP:
+    """A float32 NumPy view of an `mlp`; stays current as the optimiser updates it in place."""
+
+    def __init__(self, net: nn.Sequential):
+        linears = [m for m in net if isinstance(m, nn.Linear)]
+        self.weights = [m.weight.detach().numpy().T for m in linears]
+        self.biases = [m.bias.detach().numpy() for m in linears]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+            x = np.tanh(x @ w + b)
+        return x @ self.weights[-1] + self.biases[-1]
+
+
+class _NumpyMirrored(nn.Module):
+    """A module whose NumPy forward pass reads the live parameters.
+
+    The views are rebuilt after a copy (`copy.deepcopy` restores state through
+    `__setstate__`), so a copied model never acts with its original's weights.
+    """
+
+    def _bind_numpy(self) -> None:
+        raise NotImplementedError
+
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        self._bind_numpy()
+
+
+def _as_param(values: Sequence[float]) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(values, dtype=np.float32))
+
+
+class TaskPolicy(_NumpyMirrored):
+    """pi_o: observation -> next desired observation, o_des = o + e_o * net(o / obs_scale).
+
+    Written as a step of e_o so that the correction target of a step,
+    o + h * e_o, is simply h for the network, and the untrained policy asks to
+    stay where it is.
+    """
+
+    def __init__(
+        self, obs_dim: int, hidden: Sequence[int], obs_scale: Sequence[float], e_o: Sequence[float]
+    ):
+        super().__init__()
+        self.obs_dim = obs_dim
+        self.hidden = tuple(hidden)
+        self.net = mlp(obs_dim, hidden, obs_dim)
+        self.register_buffer("obs_scale", _as_param(obs_scale))
+        self.register_buffer("e_o", _as_param(e_o))
+        self._bind_numpy()
+
+    def _bind_numpy(self) -> None:
+        self._np = NumpyMLP(self.net)
+        self._scale_np = self.obs_scale.numpy()
+        self._e_np = self.e_o.numpy()
+
+    def forward(self, o: torch.Tensor) -> torch.Tensor:
+        return o + self.e_o * self.net(o / self.obs_scale)
+
+    def predict(self, o: np.ndarray) -> np.ndarray:
+        """NumPy o_des for one observation (or a batch)."""
+        o32 = np.asarray(o, dtype=np.float32)
+        return o + self._e_np * self._np(o32 / self._scale_np)
+
+
+class ForwardModel(_NumpyMirrored):
+    """f(s, a) = s + delta_scale * net([s / state_scale, enc(a)]).
+
+    `num_actions` > 0: a discrete action set, encoded one-hot.
+    `num_actions` == 0: a continuous action of `action_dim` values, fed as is.
+    """
+
+    def __init__(
+        self,
+        state_dim: int,
+        num_actions: int,
+        hidden: Sequence[int],
+        state_scale: Sequence[float],
+        delta_scale: Sequence[float],
+        action_dim: int = 0,
+    ):
+        super().__init__()
+        if (num_actions > 0) == (action_dim > 0):
+            raise ValueError("give either num_actions (discrete) or action_dim (continuous)")
+        self.state_dim = state_dim
+        self.num_actions = num_actions
+        self.action_dim = action_dim
+        self.hidden = tuple(hidden)
+        self.enc_dim = num_actions or action_dim
+        self.net = mlp(state_dim + self.enc_dim, hidden, state_dim)
+        self.register_buffer("state_scale", _as_param(state_scale))
+        self.register_buffer("delta_scale", _as_param(delta_scale))
+        self._eye = np.eye(max(num_actions, 1), dtype=np.float32)
+        self._bind_numpy()
+
+    def _bind_numpy(self) -> None:
+        self._np = NumpyMLP(self.net)
+        self._scale_np = self.state_scale.numpy()
+        self._delta_np = self.delta_scale.numpy()
+
+    def encode(self, a: torch.Tensor) -> torch.Tensor:
+        if self.num_actions:
+            return nn.functional.one_hot(a.long(), self.num_actions).float()
+        return a.float().reshape(-1, self.action_dim)
+
+    def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([s / self.state_scale, self.encode(a)], dim=-1)
+        return s + self.delta_scale * self.net(x)
+
+    def predict_candidates(self, s: np.ndarray, enc: np.ndarray) -> np.ndarray:
+        """Next states of one state `s` under each encoded candidate action (rows of `enc`)."""
+        w0, b0 = self._np.weights[0], self._np.biases[0]
+        s32 = np.asarray(s, dtype=np.float32) / self._scale_np
+        x = np.tanh(s32 @ w0[: self.state_dim] + enc @ w0[self.state_dim :] + b0)
+        for w, b in zip(self._np.weights[1:-1], self._np.biases[1:-1], strict=True):
+            x = np.tanh(x @ w + b)
+        return s + self._delta_np * (x @ self._np.weights[-1] + self._np.biases[-1])
+
+    def predict_all(self, s: np.ndarray) -> np.ndarray:
+        """(num_actions, state_dim): the next state under every discrete action."""
+        return self.predict_candidates(s, self._eye)
+
+
+class StateActionPolicy(_NumpyMirrored):
+    """pi_s of TIPS / BCO: state -> logits over the discrete actions."""
+
+    def __init__(
+        self, state_dim: int, num_actions: int, hidden: Sequence[int], state_scale: Sequence[float]
+    ):
+        super().__init__()
+        self.state_dim = state_dim
+        self.num_actions = num_actions
+        self.hidden = tuple(hidden)
+        self.net = mlp(state_dim, hidden, num_actions)
+        self.register_buffer("state_scale", _as_param(state_scale))
+        self._bind_numpy()
+
+    def _bind_numpy(self) -> None:
+        self._np = NumpyMLP(self.net)
+        self._scale_np = self.state_scale.numpy()
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        return self.net(s / self.state_scale)
+
+    def act(self, s: np.ndarray) -> int:
+        return int(np.argmax(self._np(np.asarray(s, dtype=np.float32) / self._scale_np)))
+
+
+class Trainer:
+    """Adam on one model; one call = one gradient step.
+
+    `foreach=False`: for networks this small the per-tensor loop is ~30% faster.
+    """
+
+    def __init__(self, model: nn.Module, lr: float):
+        self.model = model
+        self.opt = torch.optim.Adam(model.parameters(), lr=lr, foreach=False)
+
+    def step(self, loss: torch.Tensor) -> float:
+        self.opt.zero_grad()
+        loss.backward()
+        self.opt.step()
+        return float(loss.detach())
+
+
+def _t(x: np.ndarray) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(x, dtype=np.float32))
+
+
+def policy_loss(policy: TaskPolicy, o: np.ndarray, o_target: np.ndarray) -> torch.Tensor:
+    """MSE in units of e_o, so every observed dim counts the same."""
+    return (((policy(_t(o)) - _t(o_target)) / policy.e_o) ** 2).mean()
+
+
+def fdm_loss(fdm: ForwardModel, s: np.ndarray, a: np.ndarray, s_next: np.ndarray) -> torch.Tensor:
+    """MSE of the predicted change, in units of delta_scale."""
+    a_t = torch.as_tensor(a)
+    return (((fdm(_t(s), a_t) - _t(s_next)) / fdm.delta_scale) ** 2).mean()
+
+
+def action_loss(policy: StateActionPolicy, s: np.ndarray, a: np.ndarray) -> torch.Tensor:
+    return nn.functional.cross_entropy(policy(_t(s)), torch.as_tensor(a).long())

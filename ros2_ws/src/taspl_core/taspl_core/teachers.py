@@ -1,0 +1,183 @@
+"""Teachers: the closed-form experts (ZhiqingXiao/OpenAIGymSolution) and a simulated
+state-space teacher built on them.
+
+The simulated teacher stands in for the person of thesis §5-4. At step t it sees
+the state s_t and the action a the agent is about to take, and it knows what the
+expert would do and what each action does. The motion it wants is the next
+observation the expert's action gives *in the original task*; the best the
+agent can do *in the current environment* is the action b whose next
+observation comes closest to that (in units of the dead band; in the original
+task b is the expert's action). It then answers, per observed dim,
+
+    h_i = sign(o_i(b) - o_i(a))   if |o_i(b) - o_i(a)| > band_i
+    h_i = 0                       otherwise,
+
+where o(x) is the next observation action x gives in the current environment,
+but only with probability p0 * exp(-beta * t) (BD-COACH's decaying attention);
+otherwise, or when every h_i is 0 (the agent already does its best), it stays
+silent. band_i is the task's dead band (`GymTask.dead_band`, about a quarter of
+what one action changes) times `TeacherConfig.dead_band`. Like a person, it
+asks for the direction of the motion it wants, not for a magnitude the changed
+system cannot produce. TIPS and TaSPL get the same teacher, since it looks only
+at the state and the proposed action.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from taspl_core.config import TeacherConfig
+from taspl_core.gym_tasks import TaskEnv
+from taspl_core.task_spec import TaskSpec
+
+Expert = Callable[[np.ndarray], int]
+StepModel = Callable[[np.ndarray, int], np.ndarray]
+
+
+def cartpole_expert(s: np.ndarray) -> int:
+    """Push right iff 3 theta + theta_dot > 0 (500 on CartPole-v1)."""
+    return int(3.0 * s[2] + s[3] > 0.0)
+
+
+def mountaincar_expert(s: np.ndarray) -> int:
+    position, velocity = s
+    lb = min(-0.09 * (position + 0.25) ** 2 + 0.03, 0.3 * (position + 0.9) ** 4 - 0.008)
+    ub = -0.07 * (position + 0.38) ** 2 + 0.07
+    return 2 if lb < velocity < ub else 0
+
+
+def pendulum_expert(s: np.ndarray) -> int:
+    """Bang-bang swing-up; returns the index of the +max (4) or -max (0) torque level."""
+    x, y, w = s
+    flip = y < 0.0
+    if flip:
+        y, w = -y, -w
+    theta = np.arcsin(np.clip(y, -1.0, 1.0))
+    if x < 0.0:
+        theta = np.pi - theta
+    push = theta < -0.3 * w or 0.03 * (w - 2.5) ** 2 + 1.0 < theta < 0.15 * (w + 3.0) ** 2 + 2.0
+    positive = push != flip
+    return 4 if positive else 0
+
+
+def acrobot_expert(s: np.ndarray) -> int:
+    x0, y0, x1, y1, _, w1 = s
+    if w1 < -0.3:
+        return 0
+    if w1 > 0.3:
+        return 2
+    return 0 if y1 + x0 * y1 + x1 * y0 > 0.0 else 2
+
+
+def lunarlander_expert(s: np.ndarray) -> int:
+    x, y, vx, vy, angle, w, leg_l, leg_r = s
+    if leg_l or leg_r:
+        fy, ft = -10.0 * vy - 1.0, 0.0
+    else:
+        fy = 5.5 * abs(x) - 10.0 * y - 10.0 * vy - 1.0
+        ft = -np.clip(5.0 * x + 10.0 * vx, -4.0, 4.0) + 10.0 * angle + 20.0 * w
+    if abs(ft) <= 1.0 and fy <= 0.0:
+        return 0
+    if abs(ft) < fy:
+        return 2
+    return 1 if ft < 0.0 else 3
+
+
+EXPERTS: dict[str, Expert] = {
+    "CartPole-v1": cartpole_expert,
+    "MountainCar-v0": mountaincar_expert,
+    "Pendulum-v1": pendulum_expert,
+    "Acrobot-v1": acrobot_expert,
+    "LunarLander-v3": lunarlander_expert,
+}
+
+
+class MeanEffectModel:
+    """s' = s + mean change of s under a, estimated from random play.
+
+    The teacher's picture of a task whose simulator cannot be stepped from a
+    given state (LunarLander's Box2D world): "the main engine pushes up, the
+    left engine turns right", as a person would know it.
+    """
+
+    def __init__(self, env: TaskEnv, steps: int = 3000, seed: int = 0):
+        rng = np.random.default_rng(seed)
+        sums = np.zeros((env.spec.num_actions, env.spec.state_dim))
+        counts = np.zeros(env.spec.num_actions)
+        s = env.reset(seed=seed)
+        for _ in range(steps):
+            a = int(rng.integers(env.spec.num_actions))
+            s2, _, terminated, truncated = env.step(a)
+            sums[a] += s2 - s
+            counts[a] += 1
+            s = env.reset() if terminated or truncated else s2
+        self.delta = sums / np.maximum(counts, 1)[:, None]
+
+    def __call__(self, s: np.ndarray, a: int) -> np.ndarray:
+        return s + self.delta[a]
+
+
+def step_model(env: TaskEnv) -> StepModel:
+    """One step of `env` from any state: its true dynamics, or the mean-effect picture."""
+    if env.task.has_true_dynamics:
+        dyn = env.true_dynamics()
+        return lambda s, a: dyn(s, np.array([a]))[0]
+    return MeanEffectModel(env)
+
+
+class StateSpaceTeacher:
+    """The oracle of §5-4: corrections h in {-1, 0, +1} per observed dim (see module doc)."""
+
+    def __init__(
+        self,
+        spec: TaskSpec,
+        expert: Expert,
+        desired: StepModel,
+        actual: StepModel,
+        dead_band: np.ndarray,
+        cfg: TeacherConfig,
+        rng: np.random.Generator,
+    ):
+        self.spec = spec
+        self.expert = expert
+        self.desired = desired
+        self.actual = actual
+        self.cfg = cfg
+        self.rng = rng
+        self.observed = np.asarray(spec.observed, dtype=int)
+        self.band = cfg.dead_band * np.asarray(dead_band)[self.observed]
+        self.t = 0
+        self.corrections = 0
+
+    def probability(self) -> float:
+        return self.cfg.p0 * float(np.exp(-self.cfg.beta * self.t))
+
+    def __call__(self, s: np.ndarray, a_agent: int) -> np.ndarray:
+        """h for this step (all zeros when silent); advances the teacher's clock."""
+        attentive = self.rng.random() < self.probability()
+        self.t += 1
+        h = np.zeros(self.observed.size, dtype=np.int8)
+        if not attentive:
+            return h
+        desired = self.desired(s, self.expert(s))[self.observed]
+        outcomes = np.array([self.actual(s, a) for a in range(self.spec.num_actions)])
+        outcomes = outcomes[:, self.observed]
+        best = int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1)))
+        diff = outcomes[best] - outcomes[a_agent]
+        h = (np.sign(diff) * (np.abs(diff) > self.band)).astype(np.int8)
+        if h.any():
+            self.corrections += 1
+        return h
+
+
+def make_teacher(
+    env: TaskEnv, original: TaskEnv, cfg: TeacherConfig, rng: np.random.Generator
+) -> StateSpaceTeacher:
+    """A teacher who wants the expert's motion of the `original` task, watching `env`."""
+    name = env.task.env_id
+    band = np.asarray(env.task.dead_band)
+    return StateSpaceTeacher(
+        env.spec, EXPERTS[name], step_model(original), step_model(env), band, cfg, rng
+    )

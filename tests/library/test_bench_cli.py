@@ -1,0 +1,94 @@
+"""The bench command: a --quick cell writes summary.csv, table.md and plots; bad input stops
+with the valid choices."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from taspl_core.bench.cli import COLUMNS, main
+
+
+@pytest.mark.learning
+def test_quick_cell_writes_summary_table_and_plots(tmp_path):
+    rc = main(
+        [
+            "--algorithm",
+            "piloting",
+            "--env",
+            "CartPole-v1",
+            "--variant",
+            "fn",
+            "--set",
+            "masspole=0.15",
+            "--quick",
+            "--seeds",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert rc == 0
+    with open(tmp_path / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == COLUMNS
+    assert [r["variant"] for r in rows] == ["fn+masspole=0.15", "original"]
+    changed = rows[0]
+    assert changed["reuse_corrections"] == "0" and int(changed["teach_corrections"]) > 0
+    table = (tmp_path / "table.md").read_text()
+    assert "| CartPole-v1 | No modification | offline |" in table
+    assert (tmp_path / "curves_CartPole-v1_original.png").stat().st_size > 1000
+    assert len(list((tmp_path / "curves").glob("*.json"))) == 2
+
+
+@pytest.mark.learning
+def test_reuse_fdm_grid_teaches_once_and_labels_each_reuse_strategy(tmp_path):
+    rc = main(
+        [
+            "--env",
+            "CartPole-v1",
+            "--variant",
+            "fn",
+            "--fdm",
+            "offline",
+            "--reuse-fdm",
+            "true",
+            "online-init",
+            "--quick",
+            "--seeds",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert rc == 0
+    with open(tmp_path / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted((r["variant"], r["fdm"]) for r in rows) == [
+        ("fn", "offline>online-init"),
+        ("fn", "offline>true"),
+        ("original", "offline"),
+    ]
+    assert {r["explore_steps"] for r in rows if r["fdm"] == "offline>true"} == {"0"}
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--algorithm", "dagger"], "unknown algorithm 'dagger'; valid: piloting, tips"),
+        (["--env", "Hopper-v5"], "unknown environment 'Hopper-v5'; valid: CartPole-v1"),
+        (["--variant", "heavy"], "unknown variant 'heavy' for CartPole-v1; valid: original"),
+        (["--set", "mass=2"], "unknown parameter 'mass' for CartPole-v1; valid: masspole"),
+        (["--fdm", "magic"], "unknown FDM strategy 'magic'; valid: true, online, offline"),
+        (["--env", "LunarLander-v3", "--fdm", "true"], "no true FDM"),
+        (["--reuse-fdm", "magic"], "unknown FDM strategy 'magic'"),
+    ],
+)
+def test_bad_input_lists_the_valid_choices(tmp_path, capsys, args, message):
+    assert main([*args, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err

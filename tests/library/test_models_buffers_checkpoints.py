@@ -1,0 +1,89 @@
+"""Buffers stay bounded; checkpoints round-trip weights only and refuse the wrong model."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from taspl_core import checkpoints
+from taspl_core.buffers import experience_buffer
+from taspl_core.models import (
+    ForwardModel,
+    StateActionPolicy,
+    TaskPolicy,
+    Trainer,
+    action_loss,
+)
+
+
+def test_ring_buffer_is_bounded_and_keeps_the_newest_rows():
+    buf = experience_buffer(2, capacity=5)
+    for i in range(12):
+        buf.add(np.array([i, i]), i % 2, np.array([i + 1, i + 1]))
+    assert len(buf) == 5
+    s, a, _ = buf.all()
+    assert a.dtype == np.int64
+    assert sorted(s[:, 0].tolist()) == [7, 8, 9, 10, 11]
+    s, _, s2 = buf.sample(64, np.random.default_rng(0))
+    assert s.shape == (64, 2) and np.all(s2 - s == 1)
+    with pytest.raises(ValueError, match="empty"):
+        experience_buffer(2, 3).sample(1, np.random.default_rng(0))
+
+
+def test_untrained_task_policy_asks_to_stay_near_the_current_observation_scale():
+    torch.manual_seed(0)
+    pol = TaskPolicy(2, (8,), (1.0, 1.0), (0.1, 0.1))
+    o = np.array([0.5, -0.5])
+    assert np.all(np.abs(pol.predict(o) - o) < 0.2)  # at most ~ one e_o step
+    with torch.no_grad():
+        ref = pol(torch.tensor(o, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(pol.predict(o), ref, rtol=1e-5, atol=1e-6)
+
+
+def test_a_copied_model_acts_with_its_own_trained_weights():
+    torch.manual_seed(0)
+    pol = StateActionPolicy(2, 2, (8,), (1.0, 1.0))
+    clone = copy.deepcopy(pol)
+    trainer = Trainer(clone, 0.05)
+    s = np.array([[0.3, -0.2]])
+    for _ in range(100):
+        trainer.step(action_loss(clone, s, np.array([1 - pol.act(s[0])])))
+    assert clone.act(s[0]) != pol.act(s[0])
+    with torch.no_grad():
+        assert clone.act(s[0]) == int(clone(torch.tensor(s, dtype=torch.float32)).argmax())
+
+
+def test_policy_and_fdm_checkpoints_round_trip_separately(tmp_path):
+    torch.manual_seed(0)
+    pol = TaskPolicy(4, (32, 32), (1.0, 1.0, 0.1, 1.0), (0.02, 0.3, 0.02, 0.5))
+    fdm = ForwardModel(4, 2, (16, 16), (1.0, 1.0, 0.1, 1.0), (0.02, 0.2, 0.02, 0.3))
+    checkpoints.save(tmp_path / "pi_o.pt", pol, "CartPole-v1", ("x", "xd", "th", "thd"))
+    checkpoints.save(tmp_path / "f.pt", fdm, "CartPole-v1")
+    pol2, meta = checkpoints.load(tmp_path / "pi_o.pt", "policy", obs_dim=4)
+    fdm2, _ = checkpoints.load(tmp_path / "f.pt", "fdm", state_dim=4, num_actions=2)
+    o = np.array([0.1, 0.2, 0.01, -0.3])
+    np.testing.assert_allclose(pol2.predict(o), pol.predict(o))
+    np.testing.assert_allclose(fdm2.predict_all(o), fdm.predict_all(o))
+    assert meta["task"] == "CartPole-v1" and meta["hidden"] == [32, 32]
+
+
+def test_checkpoint_refuses_wrong_dimensions_and_kind(tmp_path):
+    pi_s = StateActionPolicy(4, 2, (16,), (1.0,) * 4)
+    checkpoints.save(tmp_path / "pi_s.pt", pi_s)
+    with pytest.raises(ValueError, match="num_actions is 2, this task needs 3"):
+        checkpoints.load(tmp_path / "pi_s.pt", "state_action_policy", num_actions=3)
+    with pytest.raises(ValueError, match="expected 'fdm'"):
+        checkpoints.load(tmp_path / "pi_s.pt", "fdm")
+
+
+def test_checkpoint_loading_runs_no_pickled_code(tmp_path):
+    class Payload:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    torch.save({"meta": Payload(), "state_dict": {}}, tmp_path / "evil.pt")
+    with pytest.raises(Exception, match="Weights only load failed"):
+        checkpoints.load(tmp_path / "evil.pt", "policy")
