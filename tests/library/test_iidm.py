@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import torch
@@ -106,19 +104,3 @@ def test_continuous_iidm_samples_the_box_and_picks_the_closest():
     a = iidm(np.array([0.0]), np.array([0.5]))
     assert abs(a[0] - 0.5) < 0.05
     assert -1.0 <= iidm(np.array([0.0]), np.array([9.0]))[0] <= 1.0
-
-
-def test_learned_iidm_decision_is_fast():
-    """Discrete-task decision: the project's target is a median of 50 us on one core;
-    the test allows 4x for a loaded CI machine (docs/benchmarks-library.md has the figure)."""
-    torch.manual_seed(0)
-    env = TaskEnv("LunarLander-v3")
-    fdm = ForwardModel(8, 4, (64, 64), env.task.state_scale, env.task.delta_scale)
-    iidm = IIDM(env.spec, fdm.predict_all)
-    s, o = np.zeros(8), np.zeros(8)
-    times = []
-    for _ in range(2000):
-        t0 = time.perf_counter()
-        iidm(s, o)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 200e-6

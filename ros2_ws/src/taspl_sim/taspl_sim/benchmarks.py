@@ -1,4 +1,4 @@
-"""Benchmarks of the robot world (docs/benchmarks-sim.md): raw physics, the sim node, the loop.
+"""Benchmarks of the robot world (docs/benchmarks.md): raw physics, the sim node, the loop.
 
 `python -m taspl_sim.benchmarks` measures, in one run on this machine:
 1. the raw mj_step rate of each scene;

@@ -16,10 +16,10 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
+from taspl_core.nodes.runner import spin_node
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.evdev_joystick import EvdevJoystick
 from taspl_teleop.joy_mapping import BadJoyInput, JoyMapping, combine
@@ -31,7 +31,6 @@ from taspl_teleop.nodes.common import (
     Status,
     correction,
     declare_parameters,
-    spin,
     wall_timer,
 )
 
@@ -135,20 +134,14 @@ class JoystickTeleop(Node):
             self._pub.publish(correction(h, state.header.stamp, state.header.frame_id, "joystick"))
             self.status.count("corrections")
 
+    def close(self) -> None:
+        """Release the input device (spin_node calls this on the way out)."""
+        if self.evdev is not None:
+            self.evdev.close()
+
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = JoystickTeleop()
-        spin(node)
-    finally:
-        if node is not None:
-            if node.evdev is not None:
-                node.evdev.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(JoystickTeleop, "joystick", __doc__, args)
 
 
 if __name__ == "__main__":

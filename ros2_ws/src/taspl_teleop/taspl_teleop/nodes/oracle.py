@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
+from taspl_core.nodes.runner import spin_node
 from taspl_core.tasks import make_task, task_names
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.nodes.common import (
@@ -36,7 +36,6 @@ from taspl_teleop.nodes.common import (
     Status,
     correction,
     declare_parameters,
-    spin,
 )
 from taspl_teleop.oracle_teacher import BadState, Expert, SimulatedTeacher
 
@@ -184,16 +183,7 @@ class Oracle(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Oracle()
-        spin(node)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(Oracle, "oracle", __doc__, args)
 
 
 if __name__ == "__main__":
