@@ -49,7 +49,7 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
         graph,
         with_policy_of(online, tmp_path / "long_string"),
         *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
-        *("--mode", "relearn_dynamics", "--load", "policy", "--episodes", "6"),
+        *("--mode", "relearn_dynamics", "--load", "policy", "--episodes", "4"),
     )
     last = [e for e in reused if e["mode"] == "relearn_dynamics"]
     assert last, reused

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
@@ -16,6 +17,10 @@ from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, SetMode
 
 pytestmark = pytest.mark.graph
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+"""As the tracker publishes /taspl/state in lockstep."""
 CONFIG = Path(get_package_share_directory("taspl_core")) / "config"
 NAMES = ["x", "xdot", "theta", "thetadot"]
 
@@ -63,7 +68,7 @@ def learner(graph, tmp_path: Path):
 
 
 def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_path: Path) -> None:
-    states = graph.publisher(TaskState, "/taspl/state")
+    states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
     assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
     with (
@@ -102,7 +107,7 @@ def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_pat
 
 
 def test_bad_input_is_rejected_and_counted(graph, learner) -> None:
-    states = graph.publisher(TaskState, "/taspl/state")
+    states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
     call(graph, Trigger, "/learner/next_episode", Trigger.Request())
     with (

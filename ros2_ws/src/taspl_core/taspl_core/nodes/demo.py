@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.monotonic()
     results: dict[str, list[dict[str, str]]] = {}
-    plan = phases(0.4 if args.quick else 1.0, args.teacher, args.viewer)
+    plan = phases(0.25 if args.quick else 1.0, args.teacher, args.viewer)
     for i, phase in enumerate(plan, 1):
         print(f"\n== phase {i}/{len(plan)}: {phase.title}", flush=True)
         rate = make_task(phase.options.task).control_rate

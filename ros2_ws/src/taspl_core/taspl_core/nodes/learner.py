@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
 
 from taspl_core.agent import MODES, AgentConfig, PilotingAgent, agent_config_from, check_mode
@@ -32,6 +32,12 @@ from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, ResetEpisode, SetMode
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+"""Lockstep states: one published before this node's subscription matched the tracker is
+still delivered, or the loop would wait for it forever. (Corrections stay volatile, so
+every teacher can connect; a late one only costs teacher_timeout.)"""
 THROTTLE_S = 2.0
 MAX_PENDING_CORRECTIONS = 200
 RESET_RETRY_S = 3.0
@@ -90,7 +96,7 @@ class Learner(Node):
         self._fresh: tuple[Correction, float] | None = None
         self._names = list(spec.state_names)
 
-        state_qos = RELIABLE if self.lockstep else qos_profile_sensor_data
+        state_qos = LATCHED if self.lockstep else qos_profile_sensor_data
         self.create_subscription(TaskState, "/taspl/state", self._on_state, state_qos)
         self.create_subscription(Correction, "/taspl/correction", self._on_correction, RELIABLE)
         self.step_pub = self.create_publisher(StepCommand, "/taspl/step", RELIABLE)
