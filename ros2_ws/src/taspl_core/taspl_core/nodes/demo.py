@@ -138,7 +138,7 @@ def write_summary(
         "",
         "Reuse phases start from the taught pi_o alone: f is learned from scratch in the changed",
         "world (random exploration, then online while acting) and no corrections are given.",
-        f"Their evaluation is their last {EVAL} episodes:",
+        f"Their evaluation is their episodes after the exploration phase (the last {EVAL} at most):",
         "",
     ]
     for name, mode in (
