@@ -30,7 +30,6 @@ def physics(s: np.ndarray, a: int) -> np.ndarray:
 
 
 def new_agent(seed: int = 0, mode: str = "explore") -> PilotingAgent:
-    torch.manual_seed(seed)
     return PilotingAgent(SPEC, (1.0, 0.5), (0.02, 0.05), AgentConfig(), seed=seed, mode=mode)
 
 
@@ -55,6 +54,29 @@ def test_explore_learns_dynamics_that_pick_the_right_push() -> None:
     # A desired velocity to the right needs the right push, to the left the left one.
     assert agent.iidm(s, np.array([0.0, 0.05])) == 2
     assert agent.iidm(s, np.array([0.0, -0.05])) == 0
+
+
+def test_same_seed_same_networks_and_decisions_whatever_torch_global_state() -> None:
+    """A graph run is repeatable: the learner's networks depend on its seed alone."""
+    torch.manual_seed(123)
+    a = new_agent(seed=3)
+    torch.manual_seed(456)
+    b = new_agent(seed=3)
+    for pa, pb in zip(
+        [*a.policy.parameters(), *a.fdm.parameters()],
+        [*b.policy.parameters(), *b.fdm.parameters()],
+        strict=True,
+    ):
+        assert torch.equal(pa, pb)
+    explore(a, 300)
+    explore(b, 300)
+    a.set_mode("execute")
+    b.set_mode("execute")
+    s = np.array([0.1, -0.02])
+    assert a.fdm_loss == b.fdm_loss
+    np.testing.assert_array_equal(a.fdm.predict_all(s), b.fdm.predict_all(s))
+    other = new_agent(seed=4)
+    assert not torch.equal(next(a.policy.parameters()), next(other.policy.parameters()))
 
 
 def test_correction_updates_policy_at_once_and_is_counted() -> None:

@@ -163,3 +163,34 @@ def test_a_clock_that_jumps_back_holds_and_restarts_from_the_arm(start_q) -> Non
     assert gate.resyncs == 2
     # +2 cm from the arm's start again, not +4 cm from the old target
     np.testing.assert_allclose(tool(gate, q) - tool(gate, start_q), [0, 0, 0.02], atol=5e-4)
+
+
+def test_lockstep_step_waits_for_the_joint_states_of_its_own_stamp(start_q) -> None:
+    """Delivery order does not matter in lockstep: a step stamped t is computed from the
+    joint states stamped t, even when the previous period's are still the newest."""
+    task = make_task("car_balance")
+    gate = StepGate(
+        CartesianStepper(task.workspace, PERIOD),
+        task.actions,
+        STALE,
+        resync_tolerance=0.05,
+        delta_tolerance=1e-6,
+        lockstep=True,
+    )
+    moved = start_q + 0.01
+    gate.joint_state(start_q, 0.0)
+    assert gate.step(4, task.actions[4], PERIOD) is None  # the states of t=PERIOD are not in
+    assert gate.joint_state(start_q, 0.0) is None  # a repeat of the old ones: still waiting
+    result = gate.joint_state(moved, PERIOD)
+    assert result is not None and gate.resyncs == 1
+    fresh = gate_for()
+    fresh.joint_state(moved, PERIOD)
+    np.testing.assert_allclose(result.q, fresh.step(4, task.actions[4], PERIOD).q)
+    # The next step, early again: waiting is no hold, so it goes on from its own last command
+    # (no resync) exactly as if the joint states had come first.
+    assert gate.step(3, task.actions[3], 2 * PERIOD) is None
+    late = gate.joint_state(result.q, 2 * PERIOD)
+    early = fresh.joint_state(result.q, 2 * PERIOD) or fresh.step(3, task.actions[3], 2 * PERIOD)
+    assert gate.resyncs == 1
+    np.testing.assert_array_equal(late.q, early.q)
+    assert gate.watchdog(100.0) is None and not gate.holding  # nothing goes stale in lockstep

@@ -17,12 +17,14 @@ Modes:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from taspl_core import checkpoints
 from taspl_core.buffers import demo_buffer, experience_buffer
@@ -81,6 +83,15 @@ class Decision:
     corrected: bool
 
 
+@contextmanager
+def torch_seeded(seed: int) -> Iterator[None]:
+    """Draw initial weights from `seed` alone, leaving torch's global generator as it was:
+    the same seed gives the same networks in every process (a graph run is repeatable)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        yield
+
+
 def check_mode(mode: str) -> str:
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
@@ -99,17 +110,19 @@ class PilotingAgent:
     ) -> None:
         self.spec = spec
         self.cfg = cfg or AgentConfig()
+        self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.observed = np.asarray(spec.observed)
         self.e_o = np.asarray(spec.e_o)
         self.state_scale = tuple(state_scale)
         self.delta_scale = tuple(delta_scale)
-        self.policy = TaskPolicy(
-            spec.obs_dim,
-            self.cfg.policy.layers,
-            [state_scale[i] for i in spec.observed],
-            spec.e_o,
-        )
+        with torch_seeded(seed):
+            self.policy = TaskPolicy(
+                spec.obs_dim,
+                self.cfg.policy.layers,
+                [state_scale[i] for i in spec.observed],
+                spec.e_o,
+            )
         self.fdm = self._new_fdm()
         self.demos = demo_buffer(spec.obs_dim, self.cfg.buffer_demo)
         self.experience = experience_buffer(spec.state_dim, self.cfg.buffer_experience)
@@ -123,13 +136,14 @@ class PilotingAgent:
         self._prev: tuple[np.ndarray, int] | None = None
 
     def _new_fdm(self) -> ForwardModel:
-        self.fdm = ForwardModel(
-            self.spec.state_dim,
-            self.spec.num_actions,
-            self.cfg.fdm.layers,
-            self.state_scale,
-            self.delta_scale,
-        )
+        with torch_seeded(self.seed + 1):
+            self.fdm = ForwardModel(
+                self.spec.state_dim,
+                self.spec.num_actions,
+                self.cfg.fdm.layers,
+                self.state_scale,
+                self.delta_scale,
+            )
         self.fdm_trainer = Trainer(self.fdm, self.cfg.fdm.lr)
         self.iidm = IIDM(self.spec, self.fdm.predict_all)
         return self.fdm

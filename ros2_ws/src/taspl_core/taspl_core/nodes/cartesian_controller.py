@@ -22,6 +22,8 @@ status on /diagnostics. Leaving a hold, or when the measured joints are
 further than `resync_tolerance_rad` from the last command (the simulator
 reset the episode, someone moved the arm), it restarts from the measured
 joints, so a command never jumps away from where the arm really is.
+In lockstep each step is computed from the joint states stamped like it
+(the period it answers), so a lockstep run is repeatable.
 """
 
 from __future__ import annotations
@@ -79,6 +81,10 @@ PARAMETERS = {
 }
 
 
+STAMP_TOLERANCE_S = 1e-6
+"""Lockstep: joint states and the step answering them carry the same stamp (to rounding)."""
+
+
 class RejectedStep(ValueError):
     """A step command that must not move the arm; `key` names its status counter."""
 
@@ -97,6 +103,13 @@ class StepGate:
     `stale_after_s`, newest step only, and then runs - or is dropped: a
     command is never computed from stale state, and a lockstep loop does not
     stall on a start-up race.
+
+    With `lockstep`, times are message stamps and each step is computed from
+    the joint states of its own stamp (the period end it answers), waiting
+    for them as long as it takes; nothing goes stale, since the world waits
+    for the command. So the commands do not depend on the order in which
+    the joint states, the clock and the step happen to be delivered, and a
+    lockstep run is repeatable.
     """
 
     def __init__(
@@ -106,8 +119,10 @@ class StepGate:
         stale_after_s: float,
         resync_tolerance: float,
         delta_tolerance: float,
+        lockstep: bool = False,
     ) -> None:
         self.stepper = stepper
+        self.lockstep = lockstep
         self.actions = np.asarray(actions, dtype=float).reshape(-1, 3)
         self.stale_after_s = stale_after_s
         self.resync_tolerance = resync_tolerance
@@ -129,6 +144,11 @@ class StepGate:
         if self._waiting is None:
             return None
         delta, since = self._waiting
+        if self.lockstep:
+            if t < since - STAMP_TOLERANCE_S:
+                return None  # an older period's joint states: keep waiting for the step's own
+            self._waiting = None
+            return self._command(delta, t)
         self._waiting = None
         if abs(t - since) > self.stale_after_s:
             self.dropped_stale += 1
@@ -136,8 +156,13 @@ class StepGate:
         return self._command(delta, t)
 
     def state_fresh(self, t: float) -> bool:
-        """Joint states at most stale_after_s old (a clock that jumped back: not fresh)."""
-        return self._q is not None and abs(t - self._q_time) <= self.stale_after_s
+        """Joint states at most stale_after_s old (a clock that jumped back: not fresh);
+        in lockstep, joint states of stamp t or newer."""
+        if self._q is None:
+            return False
+        if self.lockstep:
+            return self._q_time >= t - STAMP_TOLERANCE_S
+        return abs(t - self._q_time) <= self.stale_after_s
 
     def step(self, action: int, delta: np.ndarray, t: float) -> StepResult | None:
         """The joint command for one step; None while it waits for fresh joint states.
@@ -161,12 +186,16 @@ class StepGate:
             if self._waiting is not None:
                 self.dropped_stale += 1  # superseded by this newer step
             self._waiting = (delta, t)
-            self._hold("joint_states stale")
+            if not self.lockstep:  # in lockstep its joint states are merely still on the way
+                self._hold("joint_states stale")
             return None
         return self._command(delta, t)
 
     def watchdog(self, t: float) -> str | None:
-        """Check the streams at time t; the reason if the controller just started holding."""
+        """Check the streams at time t; the reason if the controller just started holding.
+        Nothing to check in lockstep: the world waits for the next command."""
+        if self.lockstep:
+            return None
         if self._waiting is not None and abs(t - self._waiting[1]) > self.stale_after_s:
             self._waiting = None
             self.dropped_stale += 1
@@ -250,6 +279,7 @@ class CartesianController(Node):
             stale_after_s=p["stale_periods"] * period,
             resync_tolerance=p["resync_tolerance_rad"],
             delta_tolerance=p["delta_tolerance_m"],
+            lockstep=p["lockstep"],
         )
         self.frame_id = p["frame_id"]
         self.counters = dict.fromkeys(
@@ -304,6 +334,12 @@ class CartesianController(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _time_of(self, stamp: Time) -> float:
+        """The gate's time of a message: its stamp in lockstep, else the node's clock now."""
+        if self._lockstep:
+            return stamp.sec + stamp.nanosec * 1e-9
+        return self._now()
+
     def _on_joint_state(self, msg: JointState) -> None:
         index = {name: i for i, name in enumerate(msg.name)}
         try:
@@ -319,7 +355,7 @@ class CartesianController(Node):
             return
         self.counters["joint_states"] += 1
         start = time.perf_counter()
-        result = self.gate.joint_state(q, self._now())
+        result = self.gate.joint_state(q, self._time_of(msg.header.stamp))
         if result is not None:  # a step that was waiting for these joint states
             self._send(result, start, self._waiting_stamp)
 
@@ -327,7 +363,7 @@ class CartesianController(Node):
         delta = np.array([msg.delta.x, msg.delta.y, msg.delta.z])
         start = time.perf_counter()
         try:
-            result = self.gate.step(int(msg.action), delta, self._now())
+            result = self.gate.step(int(msg.action), delta, self._time_of(msg.header.stamp))
         except RejectedStep as exc:
             self.counters[exc.key] += 1
             self.get_logger().warning(f"step refused: {exc}", throttle_duration_sec=2.0)

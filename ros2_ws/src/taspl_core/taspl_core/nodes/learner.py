@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
@@ -41,6 +42,7 @@ every teacher can connect; a late one only costs teacher_timeout.)"""
 THROTTLE_S = 2.0
 MAX_PENDING_CORRECTIONS = 200
 RESET_RETRY_S = 3.0
+MATCH_POLL_S = 0.05
 
 
 def _stamp_key(stamp) -> tuple[int, int]:
@@ -51,6 +53,9 @@ class Learner(Node):
     def __init__(self) -> None:
         super().__init__("learner")
         p = self._declare_parameters()
+        # Timeouts and retries run on wall time: with use_sim_time, a lockstep world that waits
+        # for this node stops the ROS clock, and timers on it would never fire.
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.task = make_task(p["task"], p["variant"])
         spec = self.task.spec
         self.metric = getattr(self.task, "episode_metric", None)
@@ -98,7 +103,9 @@ class Learner(Node):
 
         state_qos = LATCHED if self.lockstep else qos_profile_sensor_data
         self.create_subscription(TaskState, "/taspl/state", self._on_state, state_qos)
-        self.create_subscription(Correction, "/taspl/correction", self._on_correction, RELIABLE)
+        self.correction_sub = self.create_subscription(
+            Correction, "/taspl/correction", self._on_correction, RELIABLE
+        )
         self.step_pub = self.create_publisher(StepCommand, "/taspl/step", RELIABLE)
         self.applied_pub = self.create_publisher(Correction, "/taspl/correction_applied", RELIABLE)
         self.desired_pub = self.create_publisher(TaskState, "/taspl/desired", RELIABLE)
@@ -115,6 +122,31 @@ class Learner(Node):
             f"{f' for {self.explore_steps} steps, then {self.target_mode}' if self.explore_steps else ''}"
             f", {'lockstep' if self.lockstep else 'real time'}"
         )
+        self._start_timer = None
+        if self.lockstep:
+            self._waited = 0
+            self._start_timer = self.create_timer(
+                MATCH_POLL_S, self._start_when_matched, clock=self._wall
+            )
+        else:
+            self._request_reset()
+
+    def _start_when_matched(self) -> None:
+        """Lockstep: start the first episode only once the controller reads /taspl/step (and,
+        when waiting for one, a teacher writes /taspl/correction). A step published before its
+        reader matched would be lost and the loop would wait for it forever."""
+        missing = []
+        if self.step_pub.get_subscription_count() == 0:
+            missing.append("a controller reading /taspl/step")
+        if self.wait_for_teacher and self.correction_sub.get_publisher_count() == 0:
+            missing.append("a teacher writing /taspl/correction")
+        if missing:
+            self._waited += 1
+            if self._waited % round(5.0 / MATCH_POLL_S) == 0:
+                self.get_logger().warning(f"waiting for {' and '.join(missing)}")
+            return
+        self.destroy_timer(self._start_timer)
+        self._start_timer = None
         self._request_reset()
 
     def _declare_parameters(self) -> dict:
@@ -240,7 +272,9 @@ class Learner(Node):
                 self._act_on_pending()
             else:
                 self._cancel_pending_timer()
-                self._pending_timer = self.create_timer(self.teacher_timeout, self._teacher_late)
+                self._pending_timer = self.create_timer(
+                    self.teacher_timeout, self._teacher_late, clock=self._wall
+                )
             return
         correction = None
         if self._fresh is not None and self._now() - self._fresh[1] <= self.correction_max_age:
@@ -355,7 +389,7 @@ class Learner(Node):
         request = ResetEpisode.Request(seed=self.seed * 100_003 + self.episode_number)
         self._reset_future = self.reset_client.call_async(request)
         self._reset_future.add_done_callback(self._reset_done)
-        self._reset_retry = self.create_timer(RESET_RETRY_S, self._reset_late)
+        self._reset_retry = self.create_timer(RESET_RETRY_S, self._reset_late, clock=self._wall)
 
     def _reset_late(self) -> None:
         if self.resetting and self._reset_future is not None and not self._reset_future.done():

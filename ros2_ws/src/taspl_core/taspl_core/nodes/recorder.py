@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -107,8 +108,9 @@ class Recorder(Node):
         self.bag = BagWriter(path, make_typestore(self._custom_shares()))
         self._recording: dict[str, object] = {}
         self._skipped: set[str] = set()
-        self.create_timer(self.discovery_period, self._discover)
-        self.create_timer(flush_period, self.bag.flush)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)  # sim time stops while lockstep waits
+        self.create_timer(self.discovery_period, self._discover, clock=wall)
+        self.create_timer(flush_period, self.bag.flush, clock=wall)
         self._discover()
         self.get_logger().info(f"recording to {path}")
 

@@ -15,7 +15,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import torch
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
@@ -61,7 +60,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    torch.manual_seed(args.seed)
     try:
         agent = agent_for(args.task, args.variant, args.seed)
         check_topics(args.bags, args.which)
