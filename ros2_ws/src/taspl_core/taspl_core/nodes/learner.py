@@ -123,7 +123,7 @@ class Learner(Node):
             f", {'lockstep' if self.lockstep else 'real time'}"
         )
         self._start_timer = None
-        if self.lockstep:
+        if self.lockstep and self.reset_client is not None:
             self._waited = 0
             self._start_timer = self.create_timer(
                 MATCH_POLL_S, self._start_when_matched, clock=self._wall
@@ -132,9 +132,10 @@ class Learner(Node):
             self._request_reset()
 
     def _start_when_matched(self) -> None:
-        """Lockstep: start the first episode only once the controller reads /taspl/step (and,
-        when waiting for one, a teacher writes /taspl/correction). A step published before its
-        reader matched would be lost and the loop would wait for it forever."""
+        """Lockstep with a simulator to reset: start the first episode only once the controller
+        reads /taspl/step (and, when waiting for one, a teacher writes /taspl/correction). A step
+        published before its reader matched would be lost and the loop would wait forever.
+        (Without a reset service a person starts each episode with ~/next_episode.)"""
         missing = []
         if self.step_pub.get_subscription_count() == 0:
             missing.append("a controller reading /taspl/step")
