@@ -161,3 +161,25 @@ def test_checkpoints_round_trip_and_refuse_the_wrong_task(tmp_path: Path) -> Non
 def test_unknown_mode_lists_the_valid_ones() -> None:
     with pytest.raises(ValueError, match="valid: explore, teach, execute, relearn_dynamics"):
         new_agent().set_mode("dance")
+
+
+def test_an_angle_crossing_pi_is_stored_as_the_small_step_it_is() -> None:
+    """The puck's bearing phi wraps at +-pi; f must learn the 0.04 rad step, not -6.24 rad."""
+    spec = TaskSpec(
+        name="bearing",
+        state_names=("x", "phi"),
+        observed=(0,),
+        num_actions=3,
+        e_o=(0.1,),
+        weights=(1.0, 0.1),
+        null_prior=lambda s: np.asarray(s)[..., 1:],
+        angular=(1,),
+    )
+    agent = PilotingAgent(spec, (1.0, 1.0), (0.1, 0.1), AgentConfig(), seed=0)
+    s, s_next = np.array([0.0, np.pi - 0.02]), np.array([0.1, -np.pi + 0.02])
+    agent.add_transition(s, 1, s_next)
+    _, _, stored = agent.experience.sample(1, np.random.default_rng(0))
+    np.testing.assert_allclose(stored[0], [0.1, np.pi + 0.02])
+    np.testing.assert_array_equal(spec.unwrap_next(s, s), s)
+    with pytest.raises(ValueError, match="angular"):
+        TaskSpec("bad", ("x",), (0,), 2, (0.1,), (1.0,), angular=(1,))

@@ -31,6 +31,7 @@ def test_default_graph_is_the_lockstep_oracle_teaching_loop(tmp_path: Path) -> N
     ]
     learner = specs[-1]
     assert learner.parameters["wait_for_teacher"] is True
+    assert learner.parameters["wait_for_recorder"] is False
     assert learner.parameters["use_sim_time"] is True
     assert [p.name for p in learner.param_files] == ["learner.yaml"]
 
@@ -46,6 +47,7 @@ def test_options_shape_the_graph(tmp_path: Path) -> None:
     assert next(s for s in specs if s.executable == "sim").parameters["variant"] == "long_string"
     learner = next(s for s in specs if s.executable == "learner")
     assert learner.parameters["wait_for_teacher"] is False
+    assert learner.parameters["wait_for_recorder"] is True  # lockstep: nothing before the bag
     assert [p.name for p in learner.param_files] == ["learner.yaml", "learner_object_pulling.yaml"]
 
     real = describe_graph(

@@ -12,10 +12,12 @@ from pathlib import Path
 
 import pytest
 
+from taspl_core.bags import bag_info
 from tests.graph.e2e import (
     EVAL_EPISODES,
     SUCCESSES_NEEDED,
     corrections,
+    read_episodes,
     run_phase,
     successes,
     with_policy_of,
@@ -72,6 +74,14 @@ def test_taught_policy_reused_with_only_f_relearned(graph, taught: Path, variant
     assert len(reused) == EVAL_EPISODES, episodes
     assert successes(reused) >= SUCCESSES_NEEDED, reused
     assert corrections(episodes) == 0
+
+
+def test_the_bag_holds_every_step_and_applied_correction(taught: Path) -> None:
+    """The learner waits for the recorder before its first episode, so nothing is lost."""
+    episodes = read_episodes(taught / "online" / "episodes.csv")[:TEACH_EPISODES]  # the bag's
+    counts = {t.topic: t.count for t in bag_info(taught / "bag").topics}
+    assert counts["/taspl/step"] == sum(int(e["steps"]) for e in episodes), counts
+    assert counts["/taspl/correction_applied"] == corrections(episodes), counts
 
 
 def test_models_retrained_from_the_bag_alone_perform_as_online(

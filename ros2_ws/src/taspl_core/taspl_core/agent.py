@@ -195,10 +195,14 @@ class PilotingAgent:
         if self._prev is None or not self._learns_dynamics():
             return
         s_prev, a_prev = self._prev
-        self.experience.add(s_prev, a_prev, s)
+        self.add_transition(s_prev, a_prev, s)
         if len(self.experience) >= self.cfg.fdm.batch:
             for _ in range(self.cfg.fdm_updates_per_step):
                 self.fit_dynamics_step()
+
+    def add_transition(self, s: np.ndarray, a: int, s_next: np.ndarray) -> None:
+        """Store (s, a, s') in E, angles taken the short way round (TaskSpec.unwrap_next)."""
+        self.experience.add(s, a, self.spec.unwrap_next(s, s_next))
 
     def fit_dynamics_step(self) -> float:
         s, a, s2 = self.experience.sample(self.cfg.fdm.batch, self.rng)

@@ -184,6 +184,7 @@ def describe_graph(
         "load_which": opts.load or "both",
         "max_episodes": opts.episodes,
         "wait_for_teacher": opts.teacher == "oracle" and opts.lockstep,
+        "wait_for_recorder": opts.record and opts.lockstep,
         "reset_service": "/sim/reset" if opts.robot == "sim" else "",
     }
     if opts.explore_steps >= 0:

@@ -120,7 +120,7 @@ def retrain(
         if not len(s):
             raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
         for row in zip(s, a, s2, strict=True):
-            agent.experience.add(*row)
+            agent.add_transition(*row)
         for _ in tqdm(range(fdm_updates), desc="f", unit="update", disable=not progress):
             agent.fit_dynamics_step()
         result |= {"triplets": len(s), "fdm_loss": agent.fdm_loss}

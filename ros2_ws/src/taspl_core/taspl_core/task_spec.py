@@ -35,6 +35,8 @@ class TaskSpec:
     weights: tuple[float, ...]
     null_prior: NullPrior | None = None
     action_values: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
+    angular: tuple[int, ...] = ()
+    """Dims that are angles wrapped to (-pi, pi] (the puck's bearing phi)."""
 
     def __post_init__(self) -> None:
         n = len(self.state_names)
@@ -55,6 +57,23 @@ class TaskSpec:
             raise ValueError(f"{self.name}: num_actions must be >= 1")
         if self.action_values and len(self.action_values) != self.num_actions:
             raise ValueError(f"{self.name}: action_values must list all {self.num_actions} actions")
+        if any(not 0 <= i < n for i in self.angular):
+            raise ValueError(f"{self.name}: angular {self.angular} must index a state of {n} dims")
+
+    def unwrap_next(self, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
+        """s_next with each angular dim moved by whole turns to within pi of s.
+
+        f learns the change of the state: an angle that crosses +-pi changes by
+        a small step, not by ~2 pi, which would be a target a hundred times
+        larger than any other and would wreck f's training.
+        """
+        if not self.angular:
+            return s_next
+        out = np.array(s_next, dtype=np.float64)
+        idx = list(self.angular)
+        turns = np.round((out[..., idx] - np.asarray(s)[..., idx]) / (2 * np.pi))
+        out[..., idx] -= 2 * np.pi * turns
+        return out
 
     @property
     def state_dim(self) -> int:

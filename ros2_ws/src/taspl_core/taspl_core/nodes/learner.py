@@ -61,6 +61,7 @@ class Learner(Node):
         self.metric = getattr(self.task, "episode_metric", None)
         self.lockstep = p["lockstep"]
         self.wait_for_teacher = p["wait_for_teacher"]
+        self.wait_for_recorder = p["wait_for_recorder"]
         self.teacher_timeout = p["teacher_timeout"]
         self.correction_max_age = p["correction_max_age"]
         self.control_period = 1.0 / p["control_rate"]
@@ -133,12 +134,20 @@ class Learner(Node):
 
     def _start_when_matched(self) -> None:
         """Lockstep with a simulator to reset: start the first episode only once the controller
-        reads /taspl/step (and, when waiting for one, a teacher writes /taspl/correction). A step
-        published before its reader matched would be lost and the loop would wait forever.
+        reads /taspl/step (and, when waiting for them, a teacher writes /taspl/correction and
+        the recorder reads every topic of this node). A step published before its reader
+        matched would be lost: the loop would wait forever, or the bag would miss it.
         (Without a reset service a person starts each episode with ~/next_episode.)"""
         missing = []
-        if self.step_pub.get_subscription_count() == 0:
-            missing.append("a controller reading /taspl/step")
+        step_readers = 1 + self.wait_for_recorder
+        if self.step_pub.get_subscription_count() < step_readers:
+            missing.append(f"{step_readers} readers of /taspl/step (controller, recorder)")
+        if self.wait_for_recorder:
+            missing += [
+                f"the recorder reading {pub.topic_name}"
+                for pub in (self.desired_pub, self.status_pub, self.applied_pub)
+                if pub.get_subscription_count() == 0
+            ]
         if self.wait_for_teacher and self.correction_sub.get_publisher_count() == 0:
             missing.append("a teacher writing /taspl/correction")
         if missing:
@@ -164,6 +173,10 @@ class Learner(Node):
             "wait_for_teacher": (
                 False,
                 "lockstep: wait for the Correction stamped like each state",
+            ),
+            "wait_for_recorder": (
+                False,
+                "lockstep: start only once a recorder reads this node's topics (none is lost)",
             ),
             "teacher_timeout": (0.5, "seconds to wait for that Correction before acting without"),
             "correction_max_age": (0.2, "real time: seconds a correction stays fresh"),

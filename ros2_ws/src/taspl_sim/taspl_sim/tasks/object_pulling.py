@@ -144,6 +144,7 @@ class ObjectPullingTask(RobotTask):
                 [np.full(np.shape(s)[:-1], reach), np.asarray(s)[..., 3]], axis=-1
             ),
             action_values=tuple(tuple(float(v) for v in a) for a in ACTIONS),
+            angular=(3,),
         )
 
     @property
