@@ -77,12 +77,16 @@ class SimulatedArm:
 
 
 def test_steps_move_the_simulated_tool_clamp_refuse_and_hold(graph) -> None:
-    # The test is the sim and steps it slowly (it waits for the controller's status between
-    # steps), so the watchdog gets 20 periods (1 s): a slow test step is not a stale stream.
+    # The test is a real-time driver (joint states stamped by its clock, the watchdog on)
+    # and steps it slowly (it waits for the controller's status between steps), so the
+    # watchdog gets 20 periods (1 s): a slow test step is not a stale stream. (Lockstep
+    # pairing by stamp: tests/teleop/test_cartesian_controller.py and the end-to-end tests.)
     proc = graph.spawn(
         [
             "cartesian_controller",
             "--ros-args",
+            "-p",
+            "lockstep:=false",
             "-p",
             "status_period_s:=0.05",
             "-p",
