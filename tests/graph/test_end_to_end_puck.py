@@ -6,12 +6,13 @@ for the taught pi_o: half of the 0.49 m of a puck that is never moved (the
 untaught pi_o asks to stay). For scale: the closed-form expert acting
 through the true dynamics reaches 0.090 m (0.25 m string),
 docs/robot-world.md. The run is repeatable (fixed seeds, lockstep): seed 0
-gives 0.168 m. Across seeds the taught pi_o spreads widely (0.17, 0.32,
-0.20 m for seeds 0, 1, 2; docs/benchmarks.md), mostly through f.
+gives 0.169 m. Across seeds the taught pi_o spreads widely (0.17, 0.32,
+0.08 m for seeds 0, 1, 2; docs/benchmarks.md), mostly through f.
 
-With the 0.40 m string, pi_o reused with f relearned does not yet meet that
-bound in the graph; the test checks that the reuse runs end to end with no
-corrections and measures the metric, and the gap is an open item of the issue.
+With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
+world (2000 exploration steps, then online while pi_o acts) and no
+corrections, is held to the same bound over the relearn episodes that follow
+(seed 0: one episode, 0.165 m).
 """
 
 from __future__ import annotations
@@ -56,5 +57,5 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
     )
     last = [e for e in reused if e["mode"] == "relearn_dynamics"]
     assert last, reused
-    assert all(np.isfinite(float(e["metric"])) for e in last)
+    assert mean_hausdorff(last) < HAUSDORFF_BOUND_M, reused
     assert corrections(reused) == 0
