@@ -61,7 +61,9 @@ def test_same_seed_same_networks_and_decisions_whatever_torch_global_state() -> 
     torch.manual_seed(123)
     a = new_agent(seed=3)
     torch.manual_seed(456)
+    state = torch.get_rng_state()
     b = new_agent(seed=3)
+    assert torch.equal(torch.get_rng_state(), state)  # the global generator left as it was
     for pa, pb in zip(
         [*a.policy.parameters(), *a.fdm.parameters()],
         [*b.policy.parameters(), *b.fdm.parameters()],

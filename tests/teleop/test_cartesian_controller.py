@@ -193,4 +193,10 @@ def test_lockstep_step_waits_for_the_joint_states_of_its_own_stamp(start_q) -> N
     early = fresh.joint_state(result.q, 2 * PERIOD) or fresh.step(3, task.actions[3], 2 * PERIOD)
     assert gate.resyncs == 1
     np.testing.assert_array_equal(late.q, early.q)
+    # An episode reset: the clock jumps past stale_after_s; the next step restarts from the
+    # measured joints even though they are within resync_tolerance of the last command.
+    reset_t = 2 * PERIOD + STALE + 1.0
+    gate.joint_state(late.q + 0.001, reset_t)
+    gate.step(2, task.actions[2], reset_t)
+    assert gate.resyncs == 2
     assert gate.watchdog(100.0) is None and not gate.holding  # nothing goes stale in lockstep

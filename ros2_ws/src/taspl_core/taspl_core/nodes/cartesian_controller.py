@@ -22,8 +22,10 @@ status on /diagnostics. Leaving a hold, or when the measured joints are
 further than `resync_tolerance_rad` from the last command (the simulator
 reset the episode, someone moved the arm), it restarts from the measured
 joints, so a command never jumps away from where the arm really is.
-In lockstep each step is computed from the joint states stamped like it
-(the period it answers), so a lockstep run is repeatable.
+In lockstep there is no watchdog (the world waits for the command): each
+step is computed from the joint states stamped like it (the period it
+answers), waiting for them, and the first step after a reset restarts from
+the measured joints, so a lockstep run is repeatable.
 """
 
 from __future__ import annotations
@@ -107,9 +109,11 @@ class StepGate:
     With `lockstep`, times are message stamps and each step is computed from
     the joint states of its own stamp (the period end it answers), waiting
     for them as long as it takes; nothing goes stale, since the world waits
-    for the command. So the commands do not depend on the order in which
-    the joint states, the clock and the step happen to be delivered, and a
-    lockstep run is repeatable.
+    for the command, and a step more than `stale_after_s` after the last
+    command (an episode reset: the clock jumps over the reset gap) restarts
+    from the measured joints. So the commands do not depend on the order in
+    which the joint states, the clock and the step happen to be delivered,
+    and a lockstep run is repeatable.
     """
 
     def __init__(
@@ -208,6 +212,8 @@ class StepGate:
         return None
 
     def _command(self, delta: np.ndarray, t: float) -> StepResult:
+        if self.lockstep and t - self._command_time > self.stale_after_s:
+            self._synced = False  # a new episode: the clock jumped over the simulator's reset
         if not self._synced or np.max(np.abs(self._q - self.stepper.q)) > self.resync_tolerance:
             self.stepper.reset(self._q)
             self.resyncs += 1

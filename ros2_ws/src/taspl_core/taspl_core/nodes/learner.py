@@ -125,6 +125,7 @@ class Learner(Node):
         )
         self._start_timer = None
         if self.lockstep and self.reset_client is not None:
+            self.resetting = True  # hold the simulator's start-up state: the reset comes first
             self._waited = 0
             self._start_timer = self.create_timer(
                 MATCH_POLL_S, self._start_when_matched, clock=self._wall
@@ -141,7 +142,8 @@ class Learner(Node):
         missing = []
         step_readers = 1 + self.wait_for_recorder
         if self.step_pub.get_subscription_count() < step_readers:
-            missing.append(f"{step_readers} readers of /taspl/step (controller, recorder)")
+            who = "the controller and the recorder" if self.wait_for_recorder else "the controller"
+            missing.append(f"{who} reading /taspl/step")
         if self.wait_for_recorder:
             missing += [
                 f"the recorder reading {pub.topic_name}"
@@ -388,6 +390,8 @@ class Learner(Node):
         """Start the next episode: reset the simulator, or wait for ~/next_episode."""
         self.resetting = True
         self._held = None
+        self._cancel_pending_timer()
+        self.pending = None
         if self.reset_client is None:
             self.get_logger().info(f"call ~/next_episode to start episode {self.episode_number}")
             return
