@@ -68,6 +68,7 @@ class OfflineTeaching:
             tuple(p["delta_scale"]),
             agent_config_from(p),
             seed=seed,
+            mode="explore" if int(p["explore_steps"]) > 0 else "teach",
         )
         self.judge = task_judge(task)
         self.e_o = np.asarray(self.judge.e_o, dtype=float)
@@ -78,6 +79,12 @@ class OfflineTeaching:
         self.explore_steps = int(p["explore_steps"])
         self.explore_fit_updates = int(p["explore_fit_updates"])
         self.episode = 0
+        self.teacher(self.env.reset(seed=seed)[0])  # the graph's oracle answers the start-up state
+
+    def start_evaluation(self) -> None:
+        """Execute from here on, numbering episodes from 0 as a fresh `--mode execute` run does."""
+        self.agent.set_mode("execute")
+        self.episode = 0
 
     def run_episode(self, mode: str) -> EpisodeResult:
         """mode: teach (the oracle corrects), execute, or expert (o_des from the expert, via f)."""
@@ -85,7 +92,7 @@ class OfflineTeaching:
         self.episode += 1
         corrections = steps = 0
         while True:
-            if self.agent.mode == "explore" and self.agent.steps >= self.explore_steps:
+            if self.agent.mode == "explore" and self.agent.steps >= self.explore_steps > 0:
                 for _ in range(self.explore_fit_updates):
                     self.agent.fit_dynamics_step()
                 self.agent.set_mode("teach")
@@ -100,6 +107,8 @@ class OfflineTeaching:
             s, _, terminated, truncated, info = self.env.step(action)
             steps += 1
             if terminated or truncated:
+                if mode == "teach":
+                    self.teacher(s)  # the oracle answers the last state too (it ends the episode)
                 self.agent.end_episode()
                 return EpisodeResult(steps, corrections, info["episode_metric"], bool(terminated))
 
@@ -125,7 +134,7 @@ def main(argv: list[str] | None = None) -> None:
         start = time.monotonic()
         run = OfflineTeaching(args.task, seed, overrides)
         taught = [run.run_episode("teach") for _ in range(args.episodes)]
-        run.agent.set_mode("execute")
+        run.start_evaluation()
         executed = [run.run_episode("execute") for _ in range(args.eval)]
         expert = [run.run_episode("expert") for _ in range(2)]
         print(
