@@ -12,7 +12,7 @@ gives 0.169 m. Across seeds the taught pi_o spreads widely (0.17, 0.32,
 With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no
 corrections, is held to the same bound over the relearn episodes that follow
-(seed 0: one episode, 0.165 m).
+(seed 0: one episode, 0.174 m).
 """
 
 from __future__ import annotations
