@@ -14,6 +14,7 @@ effect at unit size. (Measured: see docs/library.md.)
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Sequence
 
 import numpy as np
@@ -45,15 +46,16 @@ class NumpyMLP:
         return x @ self.weights[-1] + self.biases[-1]
 
 
-class _NumpyMirrored(nn.Module):
+class _NumpyMirrored(nn.Module, abc.ABC):
     """A module whose NumPy forward pass reads the live parameters.
 
     The views are rebuilt after a copy (`copy.deepcopy` restores state through
     `__setstate__`), so a copied model never acts with its original's weights.
     """
 
+    @abc.abstractmethod
     def _bind_numpy(self) -> None:
-        raise NotImplementedError
+        """Build the NumPy views of the parameters (each model knows its own)."""
 
     def __setstate__(self, state: dict) -> None:
         super().__setstate__(state)
