@@ -2,8 +2,10 @@
 
     source env.sh && python scripts/bench_graph.py
 
-1. learner compute per tick: PilotingAgent.step in teach mode with a correction
-   every third tick and online f updates, car_balance settings, one thread;
+1. learner compute per tick, car_balance settings, teach mode with a correction
+   every third tick and online f updates, one thread: the part the command
+   waits for (PilotingAgent.act) and the whole tick (act, then learn, which
+   the learner calls after publishing the command);
 2. state -> command latency through the live graph in real time (a probe
    node times /taspl/state to the /taspl/step with the same stamp), beside the
    plain DDS round trip measured in the same run;
@@ -28,13 +30,13 @@ import torch
 from taspl_core.agent import PilotingAgent, agent_config_from
 from taspl_core.bags import bag_info
 from taspl_core.episodes import EpisodeLog
-from taspl_core.nodes.retrain import learner_parameters
+from taspl_core.node_params import learner_parameters
 from taspl_core.tasks import make_task
 
 ENV = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "OMP_NUM_THREADS": "1"}
 
 
-def learner_compute() -> str:
+def learner_compute() -> list[str]:
     torch.set_num_threads(1)
     task = make_task("car_balance")
     p = learner_parameters("car_balance")
@@ -42,15 +44,26 @@ def learner_compute() -> str:
         task.spec, p["state_scale"], p["delta_scale"], agent_config_from(p), seed=0, mode="teach"
     )
     rng = np.random.default_rng(0)
-    times = []
+    to_command, whole = [], []
     for t in range(3000):
         s = rng.normal(size=4) * 0.1
         h = np.array([1, 0]) if t % 3 == 0 else None
         start = time.perf_counter()
-        agent.step(s, h)
-        times.append(time.perf_counter() - start)
-    ms = np.array(times[200:]) * 1e3
-    return f"| learner compute per tick (teach, f online) | p50 {np.percentile(ms, 50):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms |"
+        agent.act(s, h)
+        sent = time.perf_counter()
+        agent.learn()
+        to_command.append(sent - start)
+        whole.append(time.perf_counter() - start)
+    rows = []
+    for what, times in (
+        ("learner compute state -> command (act: f update + IIDM)", to_command),
+        ("learner compute, whole tick (act + learn: pi_o updates after the command)", whole),
+    ):
+        ms = np.array(times[200:]) * 1e3
+        rows.append(
+            f"| {what} | p50 {np.percentile(ms, 50):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms |"
+        )
+    return rows
 
 
 PROBE = r"""
@@ -160,7 +173,7 @@ def lockstep_run() -> list[str]:
 
 if __name__ == "__main__":
     print("| what | figure |\n|---|---|")
-    print(learner_compute(), flush=True)
+    print(*learner_compute(), sep="\n", flush=True)
     for row in latency():
         print(row, flush=True)
     for row in lockstep_run():

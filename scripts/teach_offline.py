@@ -23,27 +23,16 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import yaml
-from ament_index_python.packages import get_package_share_directory
 
 from taspl_core.agent import PilotingAgent, agent_config_from
+from taspl_core.node_params import learner_parameters, node_parameters
+from taspl_core.oracle_teacher import SimulatedTeacher
 from taspl_sim.tasks.env import RobotTaskEnv
 from taspl_sim.tasks.registry import make_task
 from taspl_teleop.nodes.oracle import task_judge
-from taspl_teleop.oracle_teacher import SimulatedTeacher
-
-
-def ros_parameters(package: str, node: str, task: str) -> dict:
-    """config/<node>.yaml then config/<node>_<task>.yaml of the package, as bringup layers them."""
-    config = Path(get_package_share_directory(package)) / "config"
-    params: dict = {}
-    for path in (config / f"{node}.yaml", config / f"{node}_{task}.yaml"):
-        if path.exists():
-            params |= yaml.safe_load(path.read_text())[node]["ros__parameters"]
-    return params
 
 
 @dataclass
@@ -59,8 +48,8 @@ class OfflineTeaching:
 
     def __init__(self, task: str, seed: int, overrides: dict) -> None:
         self.seed = seed
-        p = ros_parameters("taspl_core", "learner", task) | overrides
-        teacher = ros_parameters("taspl_teleop", "oracle", task)
+        p = learner_parameters(task) | overrides
+        teacher = node_parameters("taspl_teleop", "oracle", task)
         self.env = RobotTaskEnv(task, control_period=1.0 / make_task(task).control_rate)
         self.agent = PilotingAgent(
             self.env.task_spec,

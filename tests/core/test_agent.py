@@ -93,6 +93,45 @@ def test_correction_updates_policy_at_once_and_is_counted() -> None:
     assert agent.corrections == 1 and agent.ignored_corrections == 0
 
 
+def test_act_leaves_pi_o_to_learn_and_the_split_tick_is_the_whole_tick() -> None:
+    """The learner sends the command between act() and learn(): pi_o's updates wait,
+    and the run they make is the run of step() to the last bit."""
+    split, whole = new_agent(mode="teach"), new_agent(mode="teach")
+    teacher = np.random.default_rng(5)
+    s = np.array([0.2, 0.0])
+    for t in range(60):
+        h = teacher.integers(-1, 2, size=2) if t % 3 == 0 else None
+        before = [p.detach().clone() for p in split.policy.parameters()]
+        decision = split.act(s, h)
+        untouched = all(
+            torch.equal(a, b) for a, b in zip(before, split.policy.parameters(), strict=True)
+        )
+        assert untouched
+        split.learn()
+        assert decision.action == whole.step(s, h).action
+        s = physics(s, decision.action)
+    for a, b in zip(
+        [*split.policy.parameters(), *split.fdm.parameters()],
+        [*whole.policy.parameters(), *whole.fdm.parameters()],
+        strict=True,
+    ):
+        assert torch.equal(a, b)
+    assert split.corrections == whole.corrections > 0
+    assert split.policy_loss == whole.policy_loss
+
+
+def test_a_tick_not_learned_from_is_learned_from_before_the_next_act() -> None:
+    forgetful, whole = new_agent(mode="teach"), new_agent(mode="teach")
+    o = np.array([0.2, 0.0])
+    forgetful.act(o, np.array([-1, 0]))
+    forgetful.act(o, None)
+    whole.step(o, np.array([-1, 0]))
+    whole.act(o, None)
+    for a, b in zip(forgetful.policy.parameters(), whole.policy.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert len(forgetful.demos) == 1
+
+
 def test_relearn_dynamics_freezes_policy_and_ignores_corrections() -> None:
     agent = new_agent(mode="relearn_dynamics")
     policy_before = [p.detach().clone() for p in agent.policy.parameters()]

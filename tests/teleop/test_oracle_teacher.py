@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from taspl_core.oracle_teacher import BadState, SimulatedTeacher
 from taspl_sim.tasks import car_balance, object_pulling
-from taspl_teleop.oracle_teacher import BadState, SimulatedTeacher
 
 CAR_BAND = (0.0125, 0.0125)  # 0.25 * e_o
 PUCK_BAND = (0.005, 0.005)

@@ -31,5 +31,10 @@ setup(
             "car_balance = taspl_sim.tasks.car_balance:CarBalanceTask",
             "object_pulling = taspl_sim.tasks.object_pulling:ObjectPullingTask",
         ],
+        # The same tasks as Gymnasium envs for taspl_core's bench (see taspl_core/gym_tasks.py).
+        "taspl_core.bench_tasks": [
+            "car_balance = taspl_sim.tasks.bench_tasks:car_balance_task",
+            "object_pulling = taspl_sim.tasks.bench_tasks:object_pulling_task",
+        ],
     },
 )

@@ -5,7 +5,9 @@ environment; a robot does not hand over its world like that. This agent is
 the same method (thesis Alg. 6 / appendix B Alg. 1) turned inside out for the
 learner node and for retraining from bags: each tick it is given the state
 (and the teacher's correction, if any) and returns the action, learning as it
-goes according to its mode.
+goes according to its mode. A robot calls act(), sends the command, then
+learn(): the updates of pi_o that cannot change this tick's action are kept
+off the path from state to command.
 
 Modes:
   explore           random actions; every transition trains f (the initial FDM phase)
@@ -134,6 +136,8 @@ class PilotingAgent:
         self.fdm_loss = float("nan")
         self.policy_loss = float("nan")
         self._prev: tuple[np.ndarray, int] | None = None
+        self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
+        self._owed_batch = False
 
     def _new_fdm(self) -> ForwardModel:
         with torch_seeded(self.seed + 1):
@@ -149,6 +153,7 @@ class PilotingAgent:
         return self.fdm
 
     def set_mode(self, mode: str) -> None:
+        self.learn()
         self.mode = check_mode(mode)
 
     def reset_dynamics(self) -> None:
@@ -161,6 +166,20 @@ class PilotingAgent:
         self._prev = None
 
     def step(self, s: np.ndarray, h: np.ndarray | None = None) -> Decision:
+        """One whole tick, act() then learn(), for loops with no command to send in between."""
+        decision = self.act(s, h)
+        self.learn()
+        return decision
+
+    def act(self, s: np.ndarray, h: np.ndarray | None = None) -> Decision:
+        """The action for state `s`, with the correction `h` if the teacher gave one.
+
+        f first learns the transition that led to `s` (the IIDM must choose with
+        it, as in Alg. 6); the updates of pi_o that this tick owes cannot change
+        its action, so they wait for learn(), which a robot calls once the
+        command is sent (a tick not yet learned from is learned from first).
+        """
+        self.learn()
         s = np.asarray(s, dtype=np.float64)
         self._learn_dynamics_from(s)
         o = s[self.observed]
@@ -173,18 +192,27 @@ class PilotingAgent:
             has_h = h is not None and bool(np.any(h))
             if has_h and self.mode == "teach":
                 o_des = o + np.asarray(h) * self.e_o
-                self._immediate_update(o, o_des)
+                self._owed_correction = (o, o_des)
                 self.corrections += 1
                 corrected = True
             elif has_h:
                 self.ignored_corrections += 1
             action = self.iidm(s, o_des)
         self.steps += 1
-        if self.mode == "teach" and self.steps % self.cfg.t_update == 0 and len(self.demos):
-            for _ in range(self.cfg.policy_batch_updates):
-                self.fit_policy_step()
+        self._owed_batch = self.mode == "teach" and self.steps % self.cfg.t_update == 0
         self._prev = (s, action)
         return Decision(action, o_des, corrected)
+
+    def learn(self) -> None:
+        """The pi_o updates owed by the last act(): the immediate update on its
+        correction, then, every T steps, the batch updates."""
+        if self._owed_correction is not None:
+            self._immediate_update(*self._owed_correction)
+            self._owed_correction = None
+        if self._owed_batch and len(self.demos):
+            for _ in range(self.cfg.policy_batch_updates):
+                self.fit_policy_step()
+        self._owed_batch = False
 
     def _learns_dynamics(self) -> bool:
         return self.mode in ("explore", "relearn_dynamics") or (
@@ -224,6 +252,7 @@ class PilotingAgent:
 
     def save(self, directory: Path, which: str = "both") -> list[Path]:
         """Write policy.pt and/or dynamics.pt, each atomically (write, then rename)."""
+        self.learn()
         directory = Path(directory)
         saved = []
         for _, model, name in self._models(which):

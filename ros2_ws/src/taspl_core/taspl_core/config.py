@@ -140,7 +140,13 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
 
 
 def env_defaults(env: str, **overrides: object) -> EnvDefaults:
-    """Table 5-1 defaults for `env`, with keyword overrides (e.g. teach_steps=300)."""
-    if env not in ENV_DEFAULTS:
-        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(ENV_DEFAULTS)}")
-    return replace(ENV_DEFAULTS[env], **overrides)
+    """Table 5-1 defaults for `env` (or a registered task's own), with keyword overrides
+    (e.g. teach_steps=300)."""
+    defaults = ENV_DEFAULTS.get(env)
+    if defaults is None:
+        from taspl_core.gym_tasks import get_task  # it imports this module
+
+        defaults = get_task(env).defaults
+        if defaults is None:
+            raise ValueError(f"environment {env!r} registers no EnvDefaults")
+    return replace(defaults, **overrides)

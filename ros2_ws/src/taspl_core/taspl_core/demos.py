@@ -10,14 +10,14 @@ from __future__ import annotations
 import numpy as np
 
 from taspl_core.gym_tasks import TaskEnv
-from taspl_core.teachers import EXPERTS
+from taspl_core.teachers import expert_of
 
 
 def collect_state_demos(
     env: TaskEnv, steps: int, rng: np.random.Generator, seed: int, random_frac: float = 0.2
 ) -> tuple[np.ndarray, np.ndarray]:
     """(s_t, s_{t+1}) pairs of the noisy expert: arrays of shape (n, state_dim)."""
-    expert = EXPERTS[env.task.env_id]
+    expert = expert_of(env)
     states, nexts = [], []
     s = env.reset(seed=seed)
     for _ in range(steps):

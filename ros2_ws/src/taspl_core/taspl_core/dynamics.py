@@ -78,7 +78,7 @@ class Dynamics:
         for _ in range(n):
             a = int(self.rng.integers(env.spec.num_actions))
             s2, _, terminated, truncated = env.step(a)
-            self.buffer.add(s, a, s2)
+            self.buffer.add(s, a, env.spec.unwrap_next(s, s2))
             s = env.reset() if terminated or truncated else s2
         for _ in range(self.cfg.fdm_init_updates):
             self.update()
@@ -92,7 +92,7 @@ class Dynamics:
         """Store a transition; with online updates, every T_update steps train f on E."""
         if self.strategy == "true":
             return
-        self.buffer.add(s, a, s2)
+        self.buffer.add(s, a, self.env.spec.unwrap_next(s, s2))
         self._seen += 1
         if self.online_updates and self._seen % self.cfg.t_update == 0:
             for _ in range(self.cfg.fdm_online_updates):

@@ -6,18 +6,27 @@ constant its step reads); nothing is re-implemented. `--set KEY=VALUE` reaches
 the same parameters. The true forward dynamics model steps a second copy of the
 same environment from a given state, which is what the "true FDM" ablation and
 the simulated teacher use.
+
+Other packages add tasks through the entry-point group `taspl_core.bench_tasks`
+(a function returning a GymTask that builds its own env): taspl_sim adds the
+robot tasks `taspl/CarBalance-v0` and `taspl/ObjectPulling-v0`, so `bench`
+runs them as it runs the classics, with no dependency of this package on it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander
 
+from taspl_core.config import EnvDefaults
 from taspl_core.task_spec import TaskSpec
 
 ORIGINAL = "original"
@@ -49,6 +58,17 @@ class GymTask:
     action_levels: tuple[float, ...] = field(default_factory=tuple)
     """For a discretised continuous action: the value of each action index."""
     has_true_dynamics: bool = True
+    make: Callable[[str, dict[str, float]], gym.Env] | None = None
+    """Builds the env of (variant, params) itself, for tasks whose physics are fixed at
+    construction (the robot tasks); its unwrapped env offers `task_spec` (the spec of
+    that geometry) and `true_dynamics(s, a)`."""
+    make_expert: Callable[[Any], Callable[[np.ndarray], int]] | None = None
+    """The expert acting in a given TaskEnv, for tasks without a closed-form one."""
+    make_teacher: Callable[..., Callable[[np.ndarray, int], np.ndarray]] | None = None
+    """(env, original, TeacherConfig, rng) -> the task's own simulated teacher, in place of
+    teachers.StateSpaceTeacher (the robot tasks: the graph's oracle)."""
+    defaults: EnvDefaults | None = None
+    """The task's EnvDefaults, for tasks not in config.ENV_DEFAULTS."""
 
 
 def _cartpole_spec() -> TaskSpec:
@@ -229,11 +249,22 @@ TASKS: dict[str, GymTask] = {
 }
 
 
+PLUGIN_GROUP = "taspl_core.bench_tasks"
+
+
+@functools.cache
+def all_tasks() -> dict[str, GymTask]:
+    """The Gymnasium classics and the tasks other installed packages register."""
+    plugins = [ep.load()() for ep in entry_points(group=PLUGIN_GROUP)]
+    return {**TASKS, **{task.env_id: task for task in plugins}}
+
+
 def get_task(env: str) -> GymTask:
     """The task named `env`; a clear error listing the valid names otherwise."""
-    if env not in TASKS:
-        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(TASKS)}")
-    return TASKS[env]
+    tasks = TASKS if env in TASKS else all_tasks()
+    if env not in tasks:
+        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(tasks)}")
+    return tasks[env]
 
 
 def resolve_params(
@@ -312,9 +343,13 @@ class TaskEnv:
         self.variant = variant
         self.params = resolve_params(env, variant, overrides)
         self.spec = self.task.spec
-        self.env = gym.make(self.task.env_id, disable_env_checker=True)
+        if self.task.make is not None:
+            self.env = self.task.make(variant, self.params)
+            self.spec = self.env.unwrapped.task_spec  # n(s) may depend on the geometry
+        else:
+            self.env = gym.make(self.task.env_id, disable_env_checker=True)
+            _apply_params(self.task.env_id, self.env.unwrapped, self.params)
         self.unwrapped = self.env.unwrapped
-        _apply_params(self.task.env_id, self.unwrapped, self.params)
 
     def _context(self) -> contextlib.AbstractContextManager:
         if self.task.env_id == "LunarLander-v3":
@@ -338,13 +373,16 @@ class TaskEnv:
             obs, reward, terminated, truncated, _ = self.env.step(self.env_action(a))
         return np.asarray(obs, dtype=np.float64), float(reward), terminated, truncated
 
-    def true_dynamics(self) -> ClassicTrueDynamics:
-        """The environment's own physics as an FDM (classic-control tasks only)."""
+    def true_dynamics(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """The environment's own physics as an FDM: batched (s, a) -> s'."""
         if not self.task.has_true_dynamics:
+            valid = ", ".join(k for k, t in all_tasks().items() if t.has_true_dynamics)
             raise ValueError(
                 f"{self.task.env_id} has no true FDM (Box2D worlds cannot be copied); "
-                f"use one of: {', '.join(k for k, t in TASKS.items() if t.has_true_dynamics)}"
+                f"use one of: {valid}"
             )
+        if self.task.make is not None:
+            return self.unwrapped.true_dynamics
         return ClassicTrueDynamics(self)
 
     def close(self) -> None:

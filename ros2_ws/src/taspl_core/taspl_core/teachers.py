@@ -94,6 +94,13 @@ EXPERTS: dict[str, Expert] = {
 }
 
 
+def expert_of(env: TaskEnv) -> Expert:
+    """The expert acting in `env`: the closed-form one, or the task's own (a robot task's)."""
+    if env.task.make_expert is not None:
+        return env.task.make_expert(env)
+    return EXPERTS[env.task.env_id]
+
+
 class MeanEffectModel:
     """s' = s + mean change of s under a, estimated from random play.
 
@@ -174,10 +181,12 @@ class StateSpaceTeacher:
 
 def make_teacher(
     env: TaskEnv, original: TaskEnv, cfg: TeacherConfig, rng: np.random.Generator
-) -> StateSpaceTeacher:
-    """A teacher who wants the expert's motion of the `original` task, watching `env`."""
-    name = env.task.env_id
+) -> Callable[[np.ndarray, int], np.ndarray]:
+    """A teacher who wants the expert's motion of the `original` task, watching `env`
+    (the task's own teacher where it brings one)."""
+    if env.task.make_teacher is not None:
+        return env.task.make_teacher(env, original, cfg, rng)
     band = np.asarray(env.task.dead_band)
     return StateSpaceTeacher(
-        env.spec, EXPERTS[name], step_model(original), step_model(env), band, cfg, rng
+        env.spec, expert_of(original), step_model(original), step_model(env), band, cfg, rng
     )

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from taspl_core.bench import plots, table
 from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant, run
 from taspl_core.dynamics import FDM_STRATEGIES
-from taspl_core.gym_tasks import ORIGINAL, TASKS, parse_sets
+from taspl_core.gym_tasks import ORIGINAL, all_tasks, get_task, parse_sets
 
 QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 500}
 """--quick: small enough for CI (one CartPole cell takes a few seconds)."""
@@ -63,7 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"one or more of: {', '.join(ALGORITHMS)}",
     )
     p.add_argument(
-        "--env", nargs="+", default=["CartPole-v1"], help=f"one or more of: {', '.join(TASKS)}"
+        "--env",
+        nargs="+",
+        default=["CartPole-v1"],
+        help=f"one or more of: {', '.join(all_tasks())}",
     )
     p.add_argument(
         "--variant",
@@ -102,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _variants(env: str, names: list[str], sets: dict[str, float]) -> tuple[Variant, ...]:
     if names == ["all"]:
-        names = list(TASKS[env].variants)
+        names = list(get_task(env).variants)
     if not names and sets:
         names = [ORIGINAL]
     return tuple(Variant(n, sets) for n in names)
@@ -119,8 +122,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         _split(args.algorithm), _split(args.env), _split(args.fdm), _split(args.reuse_fdm) or [""]
     )
     for algo, env, fdm, reuse_fdm in grid:
-        if env not in TASKS:
-            raise ValueError(f"unknown environment {env!r}; valid: {', '.join(TASKS)}")
+        get_task(env)
         variants = _variants(env, _split(args.variant), sets)
         for seed in range(args.seed_offset, args.seed_offset + args.seeds):
             spec = RunSpec(algo, env, fdm, seed, variants, overrides, reuse_fdm)

@@ -6,13 +6,13 @@ from collections import defaultdict
 
 import numpy as np
 
-from taspl_core.gym_tasks import ORIGINAL, TASKS
+from taspl_core.gym_tasks import ORIGINAL, all_tasks
 
 
 def describe(env: str, variant: str) -> str:
     if variant == ORIGINAL:
         return "No modification"
-    task = TASKS.get(env)
+    task = all_tasks().get(env)
     if task and variant in task.variants:
         return f"{variant}: {task.variants[variant][0]}"
     return variant

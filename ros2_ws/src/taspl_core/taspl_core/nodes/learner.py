@@ -4,7 +4,8 @@ Each TaskState on /taspl/state is one control tick. In lockstep the learner
 waits (up to teacher_timeout) for the teacher's Correction stamped like that
 state; in real time it uses the freshest correction no older than
 correction_max_age, once. It publishes the chosen step on /taspl/step, the
-desired observation on /taspl/desired and its LearnerStatus on /taspl/status;
+desired observation on /taspl/desired and its LearnerStatus on /taspl/status,
+updating pi_o only once the step is sent (PilotingAgent.act, then learn);
 ends episodes by time or goal and resets the simulator through its service
 (on a real robot: call ~/next_episode); logs every episode to
 <checkpoint_dir>/episodes.csv and saves pi_o and f there.
@@ -328,7 +329,7 @@ class Learner(Node):
         if self.agent.mode == "explore" and self.agent.steps >= self.explore_steps > 0:
             self._leave_explore()
         h = None if correction is None else np.asarray(correction.h, dtype=float)
-        decision = self.agent.step(s, h)
+        decision = self.agent.act(s, h)
         self.episode.act(s, decision.corrected)
         if decision.corrected:
             self.applied_pub.publish(
@@ -347,6 +348,7 @@ class Learner(Node):
                 observed=list(range(len(observed))),
             )
         )
+        self.agent.learn()
         self._publish_status(msg.header)
 
     def _leave_explore(self) -> None:

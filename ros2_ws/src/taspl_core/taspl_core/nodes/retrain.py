@@ -15,24 +15,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import yaml
-from ament_index_python.packages import get_package_share_directory
-
 from taspl_core.agent import PilotingAgent, agent_config_from
+from taspl_core.node_params import learner_parameters
 from taspl_core.nodes.bag_info import project_typestore
 from taspl_core.retrain import check_topics, extract, retrain
 from taspl_core.tasks import make_task
-
-
-def learner_parameters(task: str) -> dict:
-    """The learner's parameters for `task`, merged from its YAML files as a launch would."""
-    config = Path(get_package_share_directory("taspl_core")) / "config"
-    params: dict = {}
-    for name in ("learner.yaml", f"learner_{task}.yaml"):
-        path = config / name
-        if path.exists():
-            params |= yaml.safe_load(path.read_text())["learner"]["ros__parameters"]
-    return params
 
 
 def agent_for(task_name: str, variant: str, seed: int) -> PilotingAgent:

@@ -19,7 +19,8 @@ This is the rule of `taspl_core.teachers.StateSpaceTeacher` (same p0, beta
 and dead band as a fraction of e_o), computed from the state stream alone:
 the library teacher compares next states under the expert's and the agent's
 actions, which needs the agent's action and a copy of the simulator - more
-than a person, or a node on the ROS graph, has.
+than a person, or a node on the ROS graph, has. The oracle node of taspl_teleop
+and `bench` on the robot tasks (taspl_sim.tasks.bench_tasks) both use it.
 """
 
 from __future__ import annotations

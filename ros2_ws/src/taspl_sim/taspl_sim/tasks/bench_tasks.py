@@ -1,0 +1,161 @@
+"""The robot tasks as `bench` tasks: `bench --env taspl/CarBalance-v0 --variant push`.
+
+taspl_core finds these through its entry-point group `taspl_core.bench_tasks`
+(see setup.py), so the robot tasks are benchmarked like the Gymnasium classics,
+in one process and without DDS. A variant is its geometry
+(taspl_sim.models.scenes), so `--set` reaches every numeric field of it
+(`--set car_mass=0.4`, `--set string_length=0.3`, `--set push=1`).
+
+The networks, their scales and the exploration are the learner's
+(config/learner_<task>.yaml of taspl_core). The teacher is the graph's oracle
+(taspl_core.oracle_teacher, with config/oracle_<task>.yaml of taspl_teleop:
+p0, beta and the dead band as a fraction of e_o), for TIPS as for PILOTING;
+the expert that the offline algorithms imitate is that of
+`python -m taspl_sim.tasks.expert`: the true model's best step towards the
+task's expert direction. Targets are this project's, not the thesis's (it
+gives no returns for the robot tasks): car, centred and still within half the
+50 s episode (return -125 at 5 Hz); puck, 5 cm from the reference path on
+average over the 40 s episode (return -40 at 20 Hz).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from taspl_core.config import EnvDefaults, NetConfig, TeacherConfig
+from taspl_core.gym_tasks import GymTask
+from taspl_core.node_params import learner_parameters, node_parameters
+from taspl_core.oracle_teacher import SimulatedTeacher
+from taspl_sim.tasks import car_balance, object_pulling
+from taspl_sim.tasks.env import ENV_IDS, RobotTaskEnv
+from taspl_sim.tasks.expert import greedy_action
+
+TASK_TYPES = {
+    car_balance.NAME: car_balance.CarBalanceTask,
+    object_pulling.NAME: object_pulling.ObjectPullingTask,
+}
+EXPERT_DEAD_BAND = 0.005
+"""The expert's own dead band on the expert difference (as `python -m taspl_sim.tasks.expert`)."""
+
+
+def _geometry_params(geometry: object) -> dict[str, float]:
+    """The numeric fields of a task geometry, as `--set` parameters."""
+    return {
+        f.name: float(getattr(geometry, f.name))
+        for f in dataclasses.fields(geometry)
+        if isinstance(getattr(geometry, f.name), int | float)
+    }
+
+
+def _variants(geometries: dict, descriptions: dict[str, str]) -> dict:
+    nominal = _geometry_params(geometries["nominal"])
+    return {
+        name: (
+            descriptions[name],
+            {k: v for k, v in _geometry_params(g).items() if v != nominal[k]},
+        )
+        for name, g in geometries.items()
+        if name != "nominal"
+    }
+
+
+def _maker(task: str, geometry_type: type) -> Callable[[str, dict[str, float]], gym.Env]:
+    types = {f.name: f.type for f in dataclasses.fields(geometry_type)}
+
+    def make(variant: str, params: dict[str, float]) -> gym.Env:
+        """The env of `params`, which fix the whole geometry (`variant` only names it)."""
+        geometry = {k: bool(v) if types[k] in (bool, "bool") else v for k, v in params.items()}
+        period = 1.0 / TASK_TYPES[task]().control_rate
+        return RobotTaskEnv(task, "nominal", control_period=period, **geometry)
+
+    return make
+
+
+def _expert(env) -> Callable[[np.ndarray], int]:
+    """The expert acting through `env`'s action set with `env`'s true physics."""
+    robot = env.unwrapped
+    task = robot.task
+
+    def expert(s: np.ndarray) -> int:
+        null = task.expert_null(s) if hasattr(task, "expert_null") else None
+        return greedy_action(robot.world, s, task.expert_direction(s, EXPERT_DEAD_BAND), null)
+
+    return expert
+
+
+def _oracle(env, original, cfg: TeacherConfig, rng: np.random.Generator):
+    """The graph's oracle on the original task's expert; it sees the state, not the action.
+
+    TeacherConfig.dead_band is the oracle's fraction of e_o here (oracle_<task>.yaml)."""
+    task = original.unwrapped.task
+    band = [cfg.dead_band * e for e in task.spec.e_o]
+    oracle = SimulatedTeacher(
+        task.expert_difference, band, cfg.p0, cfg.beta, seed=int(rng.integers(2**31))
+    )
+    return lambda s, _action: oracle(s)
+
+
+def _defaults(task: str, **run: object) -> EnvDefaults:
+    """The learner's settings for `task` (config/learner_<task>.yaml), the oracle's
+    (config/oracle_<task>.yaml of taspl_teleop) and the bench's run lengths."""
+    p = learner_parameters(task)
+    o = node_parameters("taspl_teleop", "oracle", task)
+    return EnvDefaults(
+        teacher=TeacherConfig(p0=o["p0"], beta=o["beta"], dead_band=o["dead_band"]),
+        n_explore=int(p["explore_steps"]),
+        fdm_init_updates=int(p["explore_fit_updates"]),
+        t_update=10,
+        fdm=NetConfig(tuple(p["fdm_layers"]), 0.0025, 32),
+        policy=NetConfig((32, 32), 0.005, 32),
+        **run,
+    )
+
+
+def _task(task: str, descriptions: dict, **run: object) -> GymTask:
+    module = car_balance if task == car_balance.NAME else object_pulling
+    p = learner_parameters(task)
+    return GymTask(
+        env_id=ENV_IDS[task],
+        spec=TASK_TYPES[task]().spec,
+        params=_geometry_params(module.VARIANTS["nominal"]),
+        variants=_variants(module.VARIANTS, descriptions),
+        state_scale=tuple(p["state_scale"]),
+        delta_scale=tuple(p["delta_scale"]),
+        make=_maker(task, type(module.VARIANTS["nominal"])),
+        make_expert=_expert,
+        make_teacher=_oracle,
+        defaults=_defaults(task, **run),
+    )
+
+
+def car_balance_task() -> GymTask:
+    """taspl/CarBalance-v0: s = [x, xdot, theta, thetadot] at 5 Hz, o = [x, xdot]."""
+    return _task(
+        car_balance.NAME,
+        descriptions={
+            "push": "the arm presses the other end down (a strut, not a thread)",
+            "pivot_moved": "the hinge moved 0.25 m towards the far end",
+        },
+        teach_steps=3000,
+        reuse_steps=1500,
+        eval_every=250,
+        eval_episodes=3,
+        target_return=-125.0,
+    )
+
+
+def object_pulling_task() -> GymTask:
+    """taspl/ObjectPulling-v0: s = [x_p, y_p, d, phi] at 20 Hz, o = [x_p, y_p]."""
+    return _task(
+        object_pulling.NAME,
+        descriptions={"long_string": "the string 0.40 m instead of 0.25 m"},
+        teach_steps=4000,
+        reuse_steps=1600,
+        eval_every=400,
+        eval_episodes=2,
+        target_return=-40.0,
+    )

@@ -1,0 +1,88 @@
+"""The robot tasks in `bench`: registered through taspl_core's plugin group, variants as
+geometry, --set on any numeric geometry field, the graph's oracle as the teacher."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from taspl_core.bench.cli import main
+from taspl_core.config import env_defaults
+from taspl_core.gym_tasks import TaskEnv, all_tasks, get_task, resolve_params
+from taspl_core.node_params import node_parameters
+from taspl_core.teachers import make_teacher
+
+CAR = "taspl/CarBalance-v0"
+PUCK = "taspl/ObjectPulling-v0"
+
+
+def test_the_robot_tasks_are_bench_environments_with_their_variants() -> None:
+    assert {CAR, PUCK} <= set(all_tasks())
+    assert set(get_task(CAR).variants) == {"push", "pivot_moved"}
+    assert set(get_task(PUCK).variants) == {"long_string"}
+    assert resolve_params(CAR, "push")["push"] == 1.0
+    assert resolve_params(CAR, "pivot_moved")["pivot"] == -0.25
+    assert resolve_params(PUCK, "long_string")["string_length"] == 0.40
+
+
+def test_variant_and_set_change_the_geometry_of_the_env() -> None:
+    assert TaskEnv(CAR, "push").unwrapped.task.geometry.push is True
+    assert TaskEnv(CAR).unwrapped.task.geometry.push is False
+    heavy = TaskEnv(CAR, "original", {"car_mass": 0.4}).unwrapped
+    assert heavy.task.geometry.car_mass == 0.4
+    assert heavy.world.model.body("car").mass[0] == pytest.approx(0.4)
+    long = TaskEnv(PUCK, "long_string")
+    assert long.unwrapped.task.geometry.string_length == 0.40
+    # n(s) of the IIDM asks for the string taut at its own length, not the nominal one.
+    s = long.reset(seed=0)
+    nominal = TaskEnv(PUCK)
+    assert long.spec.null_prior(s)[0] > nominal.spec.null_prior(s)[0] + 0.1
+
+
+def test_an_unknown_robot_parameter_lists_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match=r"valid: .*string_length"):
+        resolve_params(PUCK, "original", {"rope": 1.0})
+
+
+def test_the_defaults_are_the_learner_and_oracle_settings() -> None:
+    cfg = env_defaults(CAR)
+    oracle = node_parameters("taspl_teleop", "oracle", "object_pulling")
+    assert cfg.fdm.layers == (64, 64) and cfg.n_explore == 2000
+    assert env_defaults(PUCK).teacher.beta == oracle["beta"]
+
+
+def test_the_teacher_is_the_graphs_oracle_and_ignores_the_action() -> None:
+    env, original = TaskEnv(CAR), TaskEnv(CAR)
+    cfg = env_defaults(CAR).teacher
+    always = type(cfg)(p0=1.0, beta=0.0, dead_band=cfg.dead_band)
+    teacher = make_teacher(env, original, always, np.random.default_rng(0))
+    s = env.reset(seed=0)
+    task = original.unwrapped.task
+    band = cfg.dead_band * np.asarray(task.spec.e_o)
+    diff = task.expert_difference(s)
+    expected = np.where(np.abs(diff) > band, np.sign(diff), 0)
+    np.testing.assert_array_equal(teacher(s, 0), expected)
+    np.testing.assert_array_equal(teacher(s, 4), expected)
+    assert expected.any()
+
+
+@pytest.mark.learning
+def test_bench_teaches_the_car_and_reuses_pi_o_in_push_without_corrections(tmp_path) -> None:
+    flags = ["--teach-steps", "500", "--reuse-steps", "250", "--eval-episodes", "3"]
+    rc = main(
+        [
+            *("--algorithm", "piloting", "tips", "--env", CAR, "--variant", "push"),
+            *("--seeds", "1", "--jobs", "2", "--out", str(tmp_path), *flags),
+        ]
+    )
+    assert rc == 0
+    with open(tmp_path / "summary.csv") as fh:
+        rows = {(r["algorithm"], r["variant"]): r for r in csv.DictReader(fh)}
+    target = env_defaults(CAR).target_return
+    for key in (("piloting", "original"), ("piloting", "push")):
+        assert float(rows[key]["final_return"]) >= target, rows[key]
+    assert rows["piloting", "push"]["reuse_corrections"] == "0"
+    assert int(rows["tips", "push"]["reuse_corrections"]) > 0
+    assert (tmp_path / "curves_taspl_CarBalance-v0_push.png").stat().st_size > 1000
