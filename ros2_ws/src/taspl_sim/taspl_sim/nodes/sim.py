@@ -34,6 +34,7 @@ from taspl_core.robot import JOINT_NAMES
 from taspl_msgs.msg import TaskState
 from taspl_msgs.srv import ResetEpisode, SetVariant
 from taspl_sim.nodes.common import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, declare, stamp
+from taspl_sim.nodes.pose_cdr import pose_stamped_packer
 from taspl_sim.tasks.registry import VARIANTS, make_task
 from taspl_sim.tasks.world import TaskWorld
 from taspl_sim.tracking import pose_topic
@@ -83,12 +84,10 @@ class Sim(Node):
         self.truth_pub = self.create_publisher(TaskState, "~/true_state", qos)
         self.rejected_pub = self.create_publisher(UInt32, "~/rejected_commands", 10)
         self.pose_pubs = {
-            b: (
-                self.create_publisher(PoseStamped, pose_topic(p["mocap_namespace"], b), qos),
-                PoseStamped(header=Header(frame_id="world")),
-            )
+            b: self.create_publisher(PoseStamped, pose_topic(p["mocap_namespace"], b), qos)
             for b in self.world.task.tracked_bodies
         }
+        self._pack_pose = pose_stamped_packer("world")
         self._joint_msg = JointState(name=list(JOINT_NAMES))
         self.create_subscription(
             Float64MultiArray, p["command_topic"], self._on_command, COMMAND_QOS
@@ -204,15 +203,11 @@ class Sim(Node):
         self.joint_pub.publish(msg)
 
     def _publish_poses(self) -> None:
-        now = stamp(self.now_ns())
+        sec, nanosec = divmod(self.now_ns(), 1_000_000_000)
         d = self.world.data
-        for body, (pub, msg) in self.pose_pubs.items():
+        for body, pub in self.pose_pubs.items():
             b = d.body(body)
-            msg.header.stamp = now
-            p, o = msg.pose.position, msg.pose.orientation
-            p.x, p.y, p.z = (float(v) for v in b.xpos)
-            o.w, o.x, o.y, o.z = (float(v) for v in b.xquat)
-            pub.publish(msg)
+            pub.publish(self._pack_pose(sec, nanosec, b.xpos, b.xquat))
         if self.viewer is not None and self.viewer.is_running():
             self.viewer.sync()
 
