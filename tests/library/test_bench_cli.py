@@ -8,6 +8,7 @@ import csv
 import pytest
 
 from taspl_core.bench.cli import COLUMNS, main
+from taspl_core.bench.pendulum_optimum import GridPolicy, play
 
 
 @pytest.mark.learning
@@ -92,3 +93,11 @@ def test_reuse_fdm_grid_teaches_once_and_labels_each_reuse_strategy(tmp_path):
 def test_bad_input_lists_the_valid_choices(tmp_path, capsys, args, message):
     assert main([*args, "--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_pendulum_dynamic_programming_swings_up_and_beats_doing_nothing() -> None:
+    """The bound quoted against Table I's Pendulum return comes from a working policy."""
+    optimum = GridPolicy(n_theta=121, n_omega=81)
+    starts = [0, 1, 2]
+    planned, idle = play(optimum, starts), play(lambda s, t: 2, starts)
+    assert planned.mean() > -400 and idle.mean() < -800, (planned, idle)
