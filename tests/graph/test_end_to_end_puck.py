@@ -5,14 +5,17 @@ reference path over the evaluation episodes stays under HAUSDORFF_BOUND_M
 for the taught pi_o: half of the 0.49 m of a puck that is never moved (the
 untaught pi_o asks to stay). For scale: the closed-form expert acting
 through the true dynamics reaches 0.090 m (0.25 m string),
-docs/robot-world.md. The run is repeatable (fixed seeds, lockstep): seed 0
-gives 0.169 m. Across seeds the taught pi_o spreads widely (0.17, 0.32,
-0.08 m for seeds 0, 1, 2; docs/benchmarks.md), mostly through f.
+docs/robot-world.md. The run is repeatable on one kind of CPU (fixed seeds,
+lockstep; floating point differs between CPUs): seed 0 gives 0.169 m on the
+AMD VM of sessions 1-2 and 0.172 m on an Intel one. Across seeds the taught
+pi_o spreads widely (0.17, 0.32, 0.08 m for seeds 0, 1, 2; docs/benchmarks.md),
+mostly through f.
 
 With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no
 corrections, is held to the same bound over the relearn episodes that follow
-(seed 0: one episode, 0.174 m).
+(seed 0: one episode, 0.174 m / 0.167 m), then over EVAL execute episodes
+with that f, as the original was judged.
 """
 
 from __future__ import annotations
@@ -59,3 +62,12 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
     assert last, reused
     assert mean_hausdorff(last) < HAUSDORFF_BOUND_M, reused
     assert corrections(reused) == 0
+    # Then judged as the original was: EVAL episodes of pi_o with the relearned f.
+    long_string = run_phase(
+        graph,
+        tmp_path / "long_string",
+        *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
+        *("--mode", "execute", "--load", "both", "--explore-steps", "0", "--episodes", str(EVAL)),
+    )
+    assert mean_hausdorff(long_string) < HAUSDORFF_BOUND_M, long_string
+    assert corrections(long_string) == 0
