@@ -15,7 +15,7 @@ With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no
 corrections, is held to the same bound over the relearn episodes that follow
 (seed 0: one episode, 0.174 m / 0.167 m), then over EVAL execute episodes
-with that f, as the original was judged.
+with that f, as the original was judged (seed 0, Intel VM: 0.068 m).
 """
 
 from __future__ import annotations
