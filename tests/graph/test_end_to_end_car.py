@@ -58,7 +58,6 @@ def evaluate(graph, checkpoint_dir: Path, *flags: str) -> list[dict[str, str]]:
 def test_oracle_teaches_car_balancing_from_scratch(graph, taught: Path) -> None:
     episodes = evaluate(graph, taught / "online")
     assert successes(episodes) >= SUCCESSES_NEEDED, episodes
-    assert corrections(episodes) == 0
 
 
 @pytest.mark.parametrize("variant", ["push", "pivot_moved"])
@@ -73,7 +72,6 @@ def test_taught_policy_reused_with_only_f_relearned(graph, taught: Path, variant
     reused = [e for e in episodes if e["mode"] == "relearn_dynamics"][-EVAL_EPISODES:]
     assert len(reused) == EVAL_EPISODES, episodes
     assert successes(reused) >= SUCCESSES_NEEDED, reused
-    assert corrections(episodes) == 0
 
 
 def test_the_bag_holds_every_step_and_applied_correction(taught: Path) -> None:

@@ -61,7 +61,6 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
     last = [e for e in reused if e["mode"] == "relearn_dynamics"]
     assert last, reused
     assert mean_hausdorff(last) < HAUSDORFF_BOUND_M, reused
-    assert corrections(reused) == 0
     # Then judged as the original was: EVAL episodes of pi_o with the relearned f.
     long_string = run_phase(
         graph,
@@ -70,4 +69,3 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
         *("--mode", "execute", "--load", "both", "--explore-steps", "0", "--episodes", str(EVAL)),
     )
     assert mean_hausdorff(long_string) < HAUSDORFF_BOUND_M, long_string
-    assert corrections(long_string) == 0

@@ -18,10 +18,13 @@ import pytest
 from taspl_msgs.msg import Correction
 from tests.rosgraph import RosGraph
 
-pytestmark = pytest.mark.skipif(
-    not (shutil.which("Xvfb") and shutil.which("xdotool")),
-    reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)",
-)
+pytestmark = [
+    pytest.mark.graph,
+    pytest.mark.skipif(
+        not (shutil.which("Xvfb") and shutil.which("xdotool")),
+        reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)",
+    ),
+]
 
 TAPS = 12
 """Taps of the "more x" key (right arrow), one per 0.25 s: longer than the keyboard

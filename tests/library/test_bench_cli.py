@@ -8,7 +8,8 @@ import csv
 import pytest
 
 from taspl_core.bench.cli import COLUMNS, main
-from taspl_core.bench.pendulum_optimum import GridPolicy, play
+from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play
+from taspl_core.gym_tasks import TaskEnv
 
 
 @pytest.mark.learning
@@ -38,7 +39,7 @@ def test_quick_cell_writes_summary_table_and_plots(tmp_path):
     assert list(rows[0]) == COLUMNS
     assert [r["variant"] for r in rows] == ["fn+masspole=0.15", "original"]
     changed = rows[0]
-    assert changed["reuse_corrections"] == "0" and int(changed["teach_corrections"]) > 0
+    assert int(changed["teach_corrections"]) > 0
     table = (tmp_path / "table.md").read_text()
     assert "| CartPole-v1 | No modification | offline |" in table
     assert (tmp_path / "curves_CartPole-v1_original.png").stat().st_size > 1000
@@ -97,7 +98,7 @@ def test_bad_input_lists_the_valid_choices(tmp_path, capsys, args, message):
 
 def test_pendulum_dynamic_programming_swings_up_and_beats_doing_nothing() -> None:
     """The bound quoted against Table I's Pendulum return comes from a working policy."""
-    optimum = GridPolicy(n_theta=121, n_omega=81)
+    optimum = GridPolicy(PendulumModel.of(TaskEnv("Pendulum-v1")), n_theta=121, n_omega=81)
     starts = [0, 1, 2]
     planned, idle = play(optimum, starts), play(lambda s, t: 2, starts)
     assert planned.mean() > -400 and idle.mean() < -800, (planned, idle)

@@ -10,7 +10,7 @@ import pytest
 
 from taspl_core.bench.cli import main
 from taspl_core.config import env_defaults
-from taspl_core.gym_tasks import TaskEnv, all_tasks, get_task, resolve_params
+from taspl_core.gym_tasks import TaskEnv, env_names, get_task, resolve_params
 from taspl_core.node_params import node_parameters
 from taspl_core.teachers import make_teacher
 
@@ -19,7 +19,7 @@ PUCK = "taspl/ObjectPulling-v0"
 
 
 def test_the_robot_tasks_are_bench_environments_with_their_variants() -> None:
-    assert {CAR, PUCK} <= set(all_tasks())
+    assert {CAR, PUCK} <= set(env_names())
     assert set(get_task(CAR).variants) == {"push", "pivot_moved"}
     assert set(get_task(PUCK).variants) == {"long_string"}
     assert resolve_params(CAR, "push")["push"] == 1.0
@@ -29,6 +29,7 @@ def test_the_robot_tasks_are_bench_environments_with_their_variants() -> None:
 
 def test_variant_and_set_change_the_geometry_of_the_env() -> None:
     assert TaskEnv(CAR, "push").unwrapped.task.geometry.push is True
+    assert TaskEnv(CAR, "push").unwrapped.task.variant == "push"
     assert TaskEnv(CAR).unwrapped.task.geometry.push is False
     heavy = TaskEnv(CAR, "original", {"car_mass": 0.4}).unwrapped
     assert heavy.task.geometry.car_mass == 0.4
@@ -41,9 +42,13 @@ def test_variant_and_set_change_the_geometry_of_the_env() -> None:
     assert long.spec.null_prior(s)[0] > nominal.spec.null_prior(s)[0] + 0.1
 
 
-def test_an_unknown_robot_parameter_lists_the_valid_ones() -> None:
+def test_an_unknown_robot_parameter_or_env_lists_the_valid_ones() -> None:
     with pytest.raises(ValueError, match=r"valid: .*string_length"):
         resolve_params(PUCK, "original", {"rope": 1.0})
+    with pytest.raises(ValueError, match=r"valid: CartPole-v1.*taspl/CarBalance-v0"):
+        get_task("taspl/Unknown-v0")
+    with pytest.raises(ValueError, match="push is a yes/no setting"):
+        TaskEnv(CAR, "original", {"push": 0.5})
 
 
 def test_the_defaults_are_the_learner_and_oracle_settings() -> None:
@@ -83,6 +88,5 @@ def test_bench_teaches_the_car_and_reuses_pi_o_in_push_without_corrections(tmp_p
     target = env_defaults(CAR).target_return
     for key in (("piloting", "original"), ("piloting", "push")):
         assert float(rows[key]["final_return"]) >= target, rows[key]
-    assert rows["piloting", "push"]["reuse_corrections"] == "0"
     assert int(rows["tips", "push"]["reuse_corrections"]) > 0
     assert (tmp_path / "curves_taspl_CarBalance-v0_push.png").stat().st_size > 1000

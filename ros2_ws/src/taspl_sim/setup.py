@@ -33,8 +33,8 @@ setup(
         ],
         # The same tasks as Gymnasium envs for taspl_core's bench (see taspl_core/gym_tasks.py).
         "taspl_core.bench_tasks": [
-            "car_balance = taspl_sim.tasks.bench_tasks:car_balance_task",
-            "object_pulling = taspl_sim.tasks.bench_tasks:object_pulling_task",
+            "taspl/CarBalance-v0 = taspl_sim.tasks.bench_tasks:car_balance_task",
+            "taspl/ObjectPulling-v0 = taspl_sim.tasks.bench_tasks:object_pulling_task",
         ],
     },
 )

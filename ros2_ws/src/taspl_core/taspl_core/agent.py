@@ -192,7 +192,7 @@ class PilotingAgent:
             has_h = h is not None and bool(np.any(h))
             if has_h and self.mode == "teach":
                 o_des = o + np.asarray(h) * self.e_o
-                self._owed_correction = (o, o_des)
+                self._owed_correction = (o, o_des.copy())
                 self.corrections += 1
                 corrected = True
             elif has_h:
@@ -265,6 +265,7 @@ class PilotingAgent:
 
     def load(self, directory: Path, which: str = "both") -> list[Path]:
         """Load checkpoints checked against this task; on any error keep the current models."""
+        self.learn()
         directory = Path(directory)
         loaded = []
         expected = {

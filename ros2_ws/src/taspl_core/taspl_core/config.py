@@ -26,7 +26,9 @@ class TeacherConfig:
     p0: float = 0.8
     beta: float = 5e-4
     dead_band: float = 1.0
-    """Scale on the task's per-dim dead band (GymTask.dead_band): larger, fewer corrections."""
+    """Larger, fewer corrections. For the classics' StateSpaceTeacher: a scale on the task's
+    per-dim next-state band (GymTask.dead_band); for a task with its own teacher (the robot
+    tasks' oracle): the oracle's band as a fraction of e_o."""
 
 
 @dataclass(frozen=True)

@@ -252,19 +252,35 @@ TASKS: dict[str, GymTask] = {
 PLUGIN_GROUP = "taspl_core.bench_tasks"
 
 
+def plugin_names() -> list[str]:
+    """The environments other installed packages register (not loaded)."""
+    return sorted(ep.name for ep in entry_points(group=PLUGIN_GROUP))
+
+
+def env_names() -> list[str]:
+    return [*TASKS, *plugin_names()]
+
+
 @functools.cache
-def all_tasks() -> dict[str, GymTask]:
-    """The Gymnasium classics and the tasks other installed packages register."""
-    plugins = [ep.load()() for ep in entry_points(group=PLUGIN_GROUP)]
-    return {**TASKS, **{task.env_id: task for task in plugins}}
+def _load_plugin(env: str) -> GymTask:
+    (ep,) = (ep for ep in entry_points(group=PLUGIN_GROUP) if ep.name == env)
+    try:
+        task = ep.load()()
+    except Exception as err:  # whatever a plugin raises, say which one and why
+        raise ValueError(f"environment {env!r} ({ep.value}) could not be loaded: {err}") from err
+    if task.env_id != env:
+        raise ValueError(f"{ep.value} registers {env!r} but builds {task.env_id!r}")
+    return task
 
 
 def get_task(env: str) -> GymTask:
-    """The task named `env`; a clear error listing the valid names otherwise."""
-    tasks = TASKS if env in TASKS else all_tasks()
-    if env not in tasks:
-        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(tasks)}")
-    return tasks[env]
+    """The task named `env` (a plugin's is loaded on first use); a clear error listing the
+    valid names otherwise."""
+    if env in TASKS:
+        return TASKS[env]
+    if env not in plugin_names():
+        raise ValueError(f"unknown environment {env!r}; valid: {', '.join(env_names())}")
+    return _load_plugin(env)
 
 
 def resolve_params(
@@ -376,13 +392,14 @@ class TaskEnv:
     def true_dynamics(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """The environment's own physics as an FDM: batched (s, a) -> s'."""
         if not self.task.has_true_dynamics:
-            valid = ", ".join(k for k, t in all_tasks().items() if t.has_true_dynamics)
+            valid = ", ".join([k for k, t in TASKS.items() if t.has_true_dynamics] + plugin_names())
             raise ValueError(
                 f"{self.task.env_id} has no true FDM (Box2D worlds cannot be copied); "
                 f"use one of: {valid}"
             )
         if self.task.make is not None:
-            return self.unwrapped.true_dynamics
+            raw, spec = self.unwrapped.true_dynamics, self.spec
+            return lambda s, a: spec.unwrap_next(s, raw(s, a))  # as f predicts angles
         return ClassicTrueDynamics(self)
 
     def close(self) -> None:

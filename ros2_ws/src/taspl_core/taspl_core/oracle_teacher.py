@@ -15,11 +15,12 @@ improves. The oracle does the same:
 3. where it does, ``h_i = sign(difference_i)`` on dims with
    ``|difference_i| > dead_band_i`` and 0 elsewhere.
 
-This is the rule of `taspl_core.teachers.StateSpaceTeacher` (same p0, beta
-and dead band as a fraction of e_o), computed from the state stream alone:
-the library teacher compares next states under the expert's and the agent's
-actions, which needs the agent's action and a copy of the simulator - more
-than a person, or a node on the ROS graph, has. The oracle node of taspl_teleop
+It follows `taspl_core.teachers.StateSpaceTeacher` (the same decaying
+attention, p0 and beta by default, and a per-dim dead band, here a fraction of
+e_o), computed from the state stream alone: the library teacher compares next
+states under the expert's and the agent's actions, which needs the agent's
+action and a copy of the simulator - more than a person, or a node on the ROS
+graph, has. The oracle node of taspl_teleop
 and `bench` on the robot tasks (taspl_sim.tasks.bench_tasks) both use it.
 """
 

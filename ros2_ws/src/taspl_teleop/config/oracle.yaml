@@ -1,4 +1,4 @@
-# oracle: the simulated teacher; see docs/teleop.md and taspl_teleop/oracle_teacher.py.
+# oracle: the simulated teacher; see docs/teleop.md and taspl_core/oracle_teacher.py.
 oracle:
   ros__parameters:
     # auto: the taspl_sim task whose state names match the TaskState's
@@ -10,8 +10,9 @@ oracle:
     # lockstep (the learner waits for each answer); false: sensor-data QoS.
     lockstep: true
     # Feedback probability p0 * exp(-beta * t), t = states answered; and the
-    # dead band as a fraction of each dim's e_o. The same values as the
-    # library teacher (taspl_core.config.TeacherConfig), after BD-COACH.
+    # dead band as a fraction of each dim's e_o. p0 and beta as the library
+    # teacher's (taspl_core.config.TeacherConfig), after BD-COACH; `bench` on
+    # the robot tasks reads these values too.
     p0: 0.8
     beta: 0.0005
     dead_band: 0.25

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from taspl_core.bench import plots, table
 from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant, run
 from taspl_core.dynamics import FDM_STRATEGIES
-from taspl_core.gym_tasks import ORIGINAL, all_tasks, get_task, parse_sets
+from taspl_core.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
 
 QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 500}
 """--quick: small enough for CI (one CartPole cell takes a few seconds)."""
@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--env",
         nargs="+",
         default=["CartPole-v1"],
-        help=f"one or more of: {', '.join(all_tasks())}",
+        help=f"one or more of: {', '.join(env_names())}",
     )
     p.add_argument(
         "--variant",

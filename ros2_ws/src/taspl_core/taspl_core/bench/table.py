@@ -6,14 +6,14 @@ from collections import defaultdict
 
 import numpy as np
 
-from taspl_core.gym_tasks import ORIGINAL, all_tasks
+from taspl_core.gym_tasks import ORIGINAL, get_task
 
 
 def describe(env: str, variant: str) -> str:
     if variant == ORIGINAL:
         return "No modification"
-    task = all_tasks().get(env)
-    if task and variant in task.variants:
+    task = get_task(env)
+    if variant in task.variants:
         return f"{variant}: {task.variants[variant][0]}"
     return variant
 

@@ -6,16 +6,17 @@ in one process and without DDS. A variant is its geometry
 (taspl_sim.models.scenes), so `--set` reaches every numeric field of it
 (`--set car_mass=0.4`, `--set string_length=0.3`, `--set push=1`).
 
-The networks, their scales and the exploration are the learner's
-(config/learner_<task>.yaml of taspl_core). The teacher is the graph's oracle
-(taspl_core.oracle_teacher, with config/oracle_<task>.yaml of taspl_teleop:
-p0, beta and the dead band as a fraction of e_o), for TIPS as for PILOTING;
-the expert that the offline algorithms imitate is that of
-`python -m taspl_sim.tasks.expert`: the true model's best step towards the
-task's expert direction. Targets are this project's, not the thesis's (it
-gives no returns for the robot tasks): car, centred and still within half the
-50 s episode (return -125 at 5 Hz); puck, 5 cm from the reference path on
-average over the 40 s episode (return -40 at 20 Hz).
+The networks, their scales, T and the exploration are the learner's
+(config/learner_<task>.yaml of taspl_core, through AgentConfig); f is updated
+as often as the learner updates it (once a step), in the bench's rhythm (every
+T steps). The teacher is the graph's oracle (taspl_core.oracle_teacher, with
+the oracle node's config/oracle_<task>.yaml of taspl_teleop: p0, beta and the
+dead band as a fraction of e_o), for TIPS as for PILOTING; the expert the
+offline algorithms imitate is `taspl_sim.tasks.expert.expert_action`. Targets
+are this project's, not the thesis's (it gives no returns for the robot
+tasks): car, centred and still within half the 50 s episode (return -125 at
+5 Hz); puck, 5 cm from the reference path on average over the 40 s episode
+(return -40 at 20 Hz).
 """
 
 from __future__ import annotations
@@ -26,24 +27,24 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
-from taspl_core.config import EnvDefaults, NetConfig, TeacherConfig
-from taspl_core.gym_tasks import GymTask
+from taspl_core.agent import agent_config_from
+from taspl_core.config import EnvDefaults, TeacherConfig
+from taspl_core.gym_tasks import ORIGINAL, GymTask
 from taspl_core.node_params import learner_parameters, node_parameters
 from taspl_core.oracle_teacher import SimulatedTeacher
 from taspl_sim.tasks import car_balance, object_pulling
 from taspl_sim.tasks.env import ENV_IDS, RobotTaskEnv
-from taspl_sim.tasks.expert import greedy_action
+from taspl_sim.tasks.expert import expert_action
 
+MODULES = {car_balance.NAME: car_balance, object_pulling.NAME: object_pulling}
 TASK_TYPES = {
     car_balance.NAME: car_balance.CarBalanceTask,
     object_pulling.NAME: object_pulling.ObjectPullingTask,
 }
-EXPERT_DEAD_BAND = 0.005
-"""The expert's own dead band on the expert difference (as `python -m taspl_sim.tasks.expert`)."""
 
 
 def _geometry_params(geometry: object) -> dict[str, float]:
-    """The numeric fields of a task geometry, as `--set` parameters."""
+    """The numeric fields of a task geometry, as `--set` parameters (a bool as 0 or 1)."""
     return {
         f.name: float(getattr(geometry, f.name))
         for f in dataclasses.fields(geometry)
@@ -63,34 +64,33 @@ def _variants(geometries: dict, descriptions: dict[str, str]) -> dict:
     }
 
 
-def _maker(task: str, geometry_type: type) -> Callable[[str, dict[str, float]], gym.Env]:
-    types = {f.name: f.type for f in dataclasses.fields(geometry_type)}
+def _maker(task: str) -> Callable[[str, dict[str, float]], gym.Env]:
+    variants = MODULES[task].VARIANTS
+    flags = {k for k, v in dataclasses.asdict(variants["nominal"]).items() if isinstance(v, bool)}
+    period = 1.0 / TASK_TYPES[task]().control_rate
 
     def make(variant: str, params: dict[str, float]) -> gym.Env:
-        """The env of `params`, which fix the whole geometry (`variant` only names it)."""
-        geometry = {k: bool(v) if types[k] in (bool, "bool") else v for k, v in params.items()}
-        period = 1.0 / TASK_TYPES[task]().control_rate
-        return RobotTaskEnv(task, "nominal", control_period=period, **geometry)
+        """The env whose geometry `params` fix in full; `variant` names it."""
+        for k in flags:
+            if params[k] not in (0.0, 1.0):
+                raise ValueError(f"{k} is a yes/no setting: 0 or 1, not {params[k]:g}")
+        geometry = {k: bool(v) if k in flags else v for k, v in params.items()}
+        name = "nominal" if variant == ORIGINAL else variant
+        return RobotTaskEnv(task, name, control_period=period, **geometry)
 
     return make
 
 
 def _expert(env) -> Callable[[np.ndarray], int]:
     """The expert acting through `env`'s action set with `env`'s true physics."""
-    robot = env.unwrapped
-    task = robot.task
-
-    def expert(s: np.ndarray) -> int:
-        null = task.expert_null(s) if hasattr(task, "expert_null") else None
-        return greedy_action(robot.world, s, task.expert_direction(s, EXPERT_DEAD_BAND), null)
-
-    return expert
+    world = env.unwrapped.world
+    return lambda s: expert_action(world, s)
 
 
 def _oracle(env, original, cfg: TeacherConfig, rng: np.random.Generator):
     """The graph's oracle on the original task's expert; it sees the state, not the action.
 
-    TeacherConfig.dead_band is the oracle's fraction of e_o here (oracle_<task>.yaml)."""
+    TeacherConfig.dead_band is the oracle's band as a fraction of e_o here."""
     task = original.unwrapped.task
     band = [cfg.dead_band * e for e in task.spec.e_o]
     oracle = SimulatedTeacher(
@@ -100,32 +100,40 @@ def _oracle(env, original, cfg: TeacherConfig, rng: np.random.Generator):
 
 
 def _defaults(task: str, **run: object) -> EnvDefaults:
-    """The learner's settings for `task` (config/learner_<task>.yaml), the oracle's
-    (config/oracle_<task>.yaml of taspl_teleop) and the bench's run lengths."""
+    """The learner's settings for `task`, the oracle node's and the bench's run lengths."""
     p = learner_parameters(task)
-    o = node_parameters("taspl_teleop", "oracle", task)
+    agent = agent_config_from(p)
+    try:
+        o = node_parameters("taspl_teleop", "oracle", task)
+    except LookupError as err:  # ament's PackageNotFoundError
+        raise LookupError(
+            "the robot bench tasks teach with the oracle node's settings: build taspl_teleop"
+        ) from err
     return EnvDefaults(
-        teacher=TeacherConfig(p0=o["p0"], beta=o["beta"], dead_band=o["dead_band"]),
         n_explore=int(p["explore_steps"]),
         fdm_init_updates=int(p["explore_fit_updates"]),
-        t_update=10,
-        fdm=NetConfig(tuple(p["fdm_layers"]), 0.0025, 32),
-        policy=NetConfig((32, 32), 0.005, 32),
+        t_update=agent.t_update,
+        fdm=agent.fdm,
+        policy=agent.policy,
+        policy_batch_updates=agent.policy_batch_updates,
+        fdm_online_updates=agent.fdm_updates_per_step * agent.t_update,
+        buffer_demo=agent.buffer_demo,
+        buffer_experience=agent.buffer_experience,
+        teacher=TeacherConfig(p0=o["p0"], beta=o["beta"], dead_band=o["dead_band"]),
         **run,
     )
 
 
 def _task(task: str, descriptions: dict, **run: object) -> GymTask:
-    module = car_balance if task == car_balance.NAME else object_pulling
     p = learner_parameters(task)
     return GymTask(
         env_id=ENV_IDS[task],
         spec=TASK_TYPES[task]().spec,
-        params=_geometry_params(module.VARIANTS["nominal"]),
-        variants=_variants(module.VARIANTS, descriptions),
+        params=_geometry_params(MODULES[task].VARIANTS["nominal"]),
+        variants=_variants(MODULES[task].VARIANTS, descriptions),
         state_scale=tuple(p["state_scale"]),
         delta_scale=tuple(p["delta_scale"]),
-        make=_maker(task, type(module.VARIANTS["nominal"])),
+        make=_maker(task),
         make_expert=_expert,
         make_teacher=_oracle,
         defaults=_defaults(task, **run),

@@ -42,12 +42,25 @@ def greedy_action(
     return int(np.argmin(cost))
 
 
-def run_expert(world: TaskWorld, rng: np.random.Generator, dead_band: float = 0.0) -> dict:
-    """One episode of the expert; returns the states, actions, return and whether it succeeded.
+EXPERT_DEAD_BAND = 0.005
+"""The expert's dead band on its own wish (m, m/s): no step for a difference this small."""
+
+
+def expert_action(world: TaskWorld, s: np.ndarray, dead_band: float = EXPERT_DEAD_BAND) -> int:
+    """The expert's step in state s: the true model's best step towards the task's wish.
 
     Where the task has an `expert_null` (the puck: which way to turn the string), the
     expert uses it in place of n(s); see docs/robot-world.md for why.
     """
+    task = world.task
+    null = task.expert_null(s) if hasattr(task, "expert_null") else None
+    return greedy_action(world, s, task.expert_direction(s, dead_band), null)
+
+
+def run_expert(
+    world: TaskWorld, rng: np.random.Generator, dead_band: float = EXPERT_DEAD_BAND
+) -> dict:
+    """One episode of the expert; returns the states, actions, return and whether it succeeded."""
     task = world.task
     s = world.reset(rng)
     states, actions, ret = [s], [], 0.0
@@ -55,8 +68,7 @@ def run_expert(world: TaskWorld, rng: np.random.Generator, dead_band: float = 0.
     tools = [world.tool_position()]
     success = False
     for _ in range(steps):
-        null = task.expert_null(s) if hasattr(task, "expert_null") else None
-        a = greedy_action(world, s, task.expert_direction(s, dead_band), null)
+        a = expert_action(world, s, dead_band)
         s = world.step_action(a)
         ret += task.reward(s)
         states.append(s)
@@ -89,7 +101,7 @@ def main() -> None:
     for task, variants in VARIANTS.items():
         for variant in variants:
             world = TaskWorld(make_task(task, variant))
-            runs = [run_expert(world, np.random.default_rng(s), 0.005) for s in range(args.seeds)]
+            runs = [run_expert(world, np.random.default_rng(s)) for s in range(args.seeds)]
             h = "-"
             if task == "object_pulling":
                 ref = world.task.reference.points
