@@ -41,8 +41,10 @@ def run_oracle(
     late = pub is not None
     if pub is None:
         pub = graph.publisher(TaskState, "/taspl/state", LOCKSTEP)  # as the tracker in lockstep
+    # Transient-local, as the oracle publishes: an answer sent before this subscription has
+    # matched the oracle's publisher (a DDS start-up race, seen once in CI) still arrives.
     with (
-        graph.subscription(Correction, "/taspl/correction") as corrections,
+        graph.subscription(Correction, "/taspl/correction", LOCKSTEP) as corrections,
         graph.subscription(DiagnosticArray, "/diagnostics") as diags,
     ):
         graph.wait_for_subscribers(pub)
