@@ -1,7 +1,8 @@
 """A person teaches through the MuJoCo viewer: the demo's `--teacher keyboard --viewer` graph
 on a virtual screen (Xvfb), keys typed into the viewer window with xdotool.
 
-Skipped where Xvfb or xdotool is missing (`.ci/run` installs both from Debian's packages).
+Skipped on a developer's machine without Xvfb or xdotool; never in CI (`CI=true`, where
+`.ci/run` installs both from Debian's packages), where their absence fails the test.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from tests.rosgraph import RosGraph
 pytestmark = [
     pytest.mark.graph,
     pytest.mark.skipif(
-        not (shutil.which("Xvfb") and shutil.which("xdotool")),
-        reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)",
+        not (shutil.which("Xvfb") and shutil.which("xdotool")) and not os.environ.get("CI"),
+        reason="a virtual screen needs Xvfb and xdotool: apt-get install xvfb xdotool",
     ),
 ]
 

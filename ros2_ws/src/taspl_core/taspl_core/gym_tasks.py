@@ -252,9 +252,10 @@ TASKS: dict[str, GymTask] = {
 PLUGIN_GROUP = "taspl_core.bench_tasks"
 
 
-def plugin_names() -> list[str]:
+@functools.cache
+def plugin_names() -> tuple[str, ...]:
     """The environments other installed packages register (not loaded)."""
-    return sorted(ep.name for ep in entry_points(group=PLUGIN_GROUP))
+    return tuple(sorted(ep.name for ep in entry_points(group=PLUGIN_GROUP)))
 
 
 def env_names() -> list[str]:
@@ -358,14 +359,14 @@ class TaskEnv:
         self.task = get_task(env)
         self.variant = variant
         self.params = resolve_params(env, variant, overrides)
-        self.spec = self.task.spec
         if self.task.make is not None:
             self.env = self.task.make(variant, self.params)
-            self.spec = self.env.unwrapped.task_spec  # n(s) may depend on the geometry
         else:
             self.env = gym.make(self.task.env_id, disable_env_checker=True)
             _apply_params(self.task.env_id, self.env.unwrapped, self.params)
         self.unwrapped = self.env.unwrapped
+        # A robot task's spec is its geometry's own: n(s) asks for the string it has.
+        self.spec = self.unwrapped.task_spec if self.task.make is not None else self.task.spec
 
     def _context(self) -> contextlib.AbstractContextManager:
         if self.task.env_id == "LunarLander-v3":
@@ -392,7 +393,8 @@ class TaskEnv:
     def true_dynamics(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """The environment's own physics as an FDM: batched (s, a) -> s'."""
         if not self.task.has_true_dynamics:
-            valid = ", ".join([k for k, t in TASKS.items() if t.has_true_dynamics] + plugin_names())
+            classics = [k for k, t in TASKS.items() if t.has_true_dynamics]
+            valid = ", ".join([*classics, *plugin_names()])
             raise ValueError(
                 f"{self.task.env_id} has no true FDM (Box2D worlds cannot be copied); "
                 f"use one of: {valid}"

@@ -20,8 +20,8 @@ attention, p0 and beta by default, and a per-dim dead band, here a fraction of
 e_o), computed from the state stream alone: the library teacher compares next
 states under the expert's and the agent's actions, which needs the agent's
 action and a copy of the simulator - more than a person, or a node on the ROS
-graph, has. The oracle node of taspl_teleop
-and `bench` on the robot tasks (taspl_sim.tasks.bench_tasks) both use it.
+graph, has. The oracle node of taspl_teleop and `bench` on the robot tasks
+(taspl_sim.tasks.bench_tasks) both use it.
 """
 
 from __future__ import annotations

@@ -35,12 +35,7 @@ from taspl_core.oracle_teacher import SimulatedTeacher
 from taspl_sim.tasks import car_balance, object_pulling
 from taspl_sim.tasks.env import ENV_IDS, RobotTaskEnv
 from taspl_sim.tasks.expert import expert_action
-
-MODULES = {car_balance.NAME: car_balance, object_pulling.NAME: object_pulling}
-TASK_TYPES = {
-    car_balance.NAME: car_balance.CarBalanceTask,
-    object_pulling.NAME: object_pulling.ObjectPullingTask,
-}
+from taspl_sim.tasks.registry import VARIANTS, make_task
 
 
 def _geometry_params(geometry: object) -> dict[str, float]:
@@ -52,22 +47,21 @@ def _geometry_params(geometry: object) -> dict[str, float]:
     }
 
 
-def _variants(geometries: dict, descriptions: dict[str, str]) -> dict:
-    nominal = _geometry_params(geometries["nominal"])
-    return {
-        name: (
-            descriptions[name],
-            {k: v for k, v in _geometry_params(g).items() if v != nominal[k]},
-        )
-        for name, g in geometries.items()
-        if name != "nominal"
-    }
+def _variants(task: str, descriptions: dict[str, str]) -> dict:
+    """Each variant as the geometry fields it changes from the nominal one."""
+    nominal = _geometry_params(make_task(task).geometry)
+    variants = {}
+    for name in VARIANTS[task]:
+        changed = _geometry_params(make_task(task, name).geometry).items()
+        if name != "nominal":
+            variants[name] = (descriptions[name], {k: v for k, v in changed if v != nominal[k]})
+    return variants
 
 
 def _maker(task: str) -> Callable[[str, dict[str, float]], gym.Env]:
-    variants = MODULES[task].VARIANTS
-    flags = {k for k, v in dataclasses.asdict(variants["nominal"]).items() if isinstance(v, bool)}
-    period = 1.0 / TASK_TYPES[task]().control_rate
+    nominal = make_task(task)
+    flags = {k for k, v in dataclasses.asdict(nominal.geometry).items() if isinstance(v, bool)}
+    period = 1.0 / nominal.control_rate
 
     def make(variant: str, params: dict[str, float]) -> gym.Env:
         """The env whose geometry `params` fix in full; `variant` names it."""
@@ -99,9 +93,8 @@ def _oracle(env, original, cfg: TeacherConfig, rng: np.random.Generator):
     return lambda s, _action: oracle(s)
 
 
-def _defaults(task: str, **run: object) -> EnvDefaults:
-    """The learner's settings for `task`, the oracle node's and the bench's run lengths."""
-    p = learner_parameters(task)
+def _defaults(task: str, p: dict, **run: object) -> EnvDefaults:
+    """The learner's settings `p` for `task`, the oracle node's and the bench's run lengths."""
     agent = agent_config_from(p)
     try:
         o = node_parameters("taspl_teleop", "oracle", task)
@@ -126,17 +119,18 @@ def _defaults(task: str, **run: object) -> EnvDefaults:
 
 def _task(task: str, descriptions: dict, **run: object) -> GymTask:
     p = learner_parameters(task)
+    nominal = make_task(task)
     return GymTask(
         env_id=ENV_IDS[task],
-        spec=TASK_TYPES[task]().spec,
-        params=_geometry_params(MODULES[task].VARIANTS["nominal"]),
-        variants=_variants(MODULES[task].VARIANTS, descriptions),
+        spec=nominal.spec,
+        params=_geometry_params(nominal.geometry),
+        variants=_variants(task, descriptions),
         state_scale=tuple(p["state_scale"]),
         delta_scale=tuple(p["delta_scale"]),
         make=_maker(task),
         make_expert=_expert,
         make_teacher=_oracle,
-        defaults=_defaults(task, **run),
+        defaults=_defaults(task, p, **run),
     )
 
 
