@@ -1,10 +1,17 @@
-"""Offline TaSPL, BCO and modified TIPS / Alg. 8 through the bench runner (fixed seeds)."""
+"""Offline TaSPL, BCO, ILPO and modified TIPS / Alg. 8 through the bench runner (fixed
+seeds)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+import torch
 
+from taspl_core.algorithms import ilpo
 from taspl_core.bench.runner import RunSpec, Variant, run
+from taspl_core.config import env_defaults
+from taspl_core.demos import collect_state_demos
+from taspl_core.gym_tasks import TaskEnv
 
 
 def _rows(algorithm: str, fdm: str, **overrides: int) -> dict[str, dict]:
@@ -34,3 +41,29 @@ def test_alg8_retrains_the_state_action_policy_without_a_teacher():
     assert int(rows["original"]["teach_corrections"]) > 0
     assert rows["fn"]["reuse_corrections"] == 0
     assert rows["fn"]["final_return"] >= 475
+
+
+@pytest.mark.learning
+def test_ilpo_imitates_from_state_only_demos_and_remaps_its_actions_in_fn():
+    rows = _rows("ilpo", "offline", teach_steps=300, reuse_steps=300, eval_episodes=2)
+    assert rows["original"]["fdm"] == "latent"
+    assert rows["original"]["final_return"] >= 475
+    assert rows["fn"]["final_return"] >= 475
+    assert rows["fn"]["reuse_corrections"] == 0 and rows["original"]["teach_corrections"] == 0
+
+
+def test_ilpo_latent_policy_imitates_the_expert_in_latent_space():
+    """Phase 1 alone, no action ever seen: on held-out demonstrations, the latent action
+    p(z|s) picks is the one whose prediction lies nearest the expert's real next state
+    (an untrained model agrees half the time, by chance)."""
+    env = TaskEnv("CartPole-v1")
+    cfg = env_defaults("CartPole-v1")
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+    agent = ilpo.fit(env, collect_state_demos(env, cfg.demo_steps, rng, 500), cfg, rng)
+    states, nexts = collect_state_demos(env, 300, rng, 7)
+    agree = [
+        agent.model.latent_action(s) == agent.model.nearest_latent(s, s2)
+        for s, s2 in zip(states, nexts, strict=True)
+    ]
+    assert np.mean(agree) >= 0.9

@@ -1,6 +1,6 @@
 """How well any policy can do on Pendulum-v1 with the bench's five torque levels.
 
-    python -m taspl_core.bench.pendulum_optimum
+    python -m taspl_core.bench.pendulum_optimum [--variant all]
 
 Table I's Pendulum return (-86.63) is better than the closed-form expert the
 simulated teacher is built on. This estimates the best return for the same
@@ -9,7 +9,9 @@ action set by finite-horizon dynamic programming over a grid of
 length, then plays that policy, the expert and zero torque in the real
 Gymnasium env, from the bench's evaluation starts and from 100 random starts.
 The DP's own value at the starts is its estimate of the optimum; the return it
-plays is what a policy achieves.
+plays is what a policy achieves. With --variant it does the same in each
+changed environment, from the starts the bench evaluates the reused policy on,
+beside Table I's return for it.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taspl_core.bench.runner import Variant, reuse_seed
+from taspl_core.config import env_defaults
 from taspl_core.evaluation import eval_seeds
-from taspl_core.gym_tasks import TaskEnv, get_task
+from taspl_core.gym_tasks import ORIGINAL, TaskEnv, get_task
 from taspl_core.teachers import pendulum_expert
 
 ENV = "Pendulum-v1"
@@ -109,8 +113,8 @@ class GridPolicy:
         return int(np.argmin(q))
 
 
-def play(act, starts: list[int]) -> np.ndarray:
-    env = TaskEnv(ENV)
+def play(act, starts: list[int], variant: str = ORIGINAL) -> np.ndarray:
+    env = TaskEnv(ENV, variant)
     returns = []
     for seed in starts:
         s, total, done, t = env.reset(seed=seed), 0.0, False, 0
@@ -125,14 +129,39 @@ def _stats(x: np.ndarray) -> str:
     return f"{x.mean():.1f} ± {x.std():.1f}"
 
 
+def _variants_table(names: list[str], runs: int) -> None:
+    """The optimum in each changed environment, from the bench's reuse evaluation starts."""
+    episodes = env_defaults(ENV).eval_episodes
+    print("| modification | Table I return | dynamic programming, its value estimate | played |")
+    print("|---|---|---|---|")
+    for name in names:
+        env = TaskEnv(ENV, name)
+        optimum = GridPolicy(PendulumModel.of(env))
+        seeds = [reuse_seed(run, Variant(name)) for run in range(runs)]
+        starts = [s for seed in seeds for s in eval_seeds(seed, episodes)]
+        estimate = np.array([optimum.value(env.reset(seed=s)) for s in starts])
+        played = play(optimum, starts, name)
+        target = env_defaults(ENV).target(name)
+        print(f"| {name} | {target:g} | {_stats(estimate)} | {_stats(played)} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=10, help="bench seeds whose starts to use")
+    parser.add_argument(
+        "--variant", nargs="*", default=[], help="changed environments too ('all' for every one)"
+    )
     args = parser.parse_args()
+    known = list(get_task(ENV).variants)
+    variants = known if args.variant == ["all"] else args.variant
+    unknown = [name for name in variants if name not in known]
+    if unknown:
+        parser.error(f"unknown variant {unknown[0]!r}; valid: {', '.join(known)}")
     env = TaskEnv(ENV)
     optimum = GridPolicy(PendulumModel.of(env))
     zero = get_task(ENV).action_levels.index(0.0)
-    columns = ([s for run in range(args.runs) for s in eval_seeds(run, 3)], list(range(100)))
+    episodes = env_defaults(ENV).eval_episodes
+    columns = ([s for run in range(args.runs) for s in eval_seeds(run, episodes)], list(range(100)))
     print("| policy (5 torque levels) | bench evaluation starts | 100 random starts |")
     print("|---|---|---|")
     estimates = [np.array([optimum.value(env.reset(seed=s)) for s in c]) for c in columns]
@@ -143,6 +172,9 @@ def main() -> None:
         ("zero torque", lambda s, t: zero),
     ):
         print(f"| {name} | {' | '.join(_stats(play(act, c)) for c in columns)} |")
+    if variants:
+        print()
+        _variants_table(variants, args.runs)
 
 
 if __name__ == "__main__":

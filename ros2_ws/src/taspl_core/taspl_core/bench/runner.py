@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from taspl_core.algorithms import bco, modified_tips, offline_taspl, piloting, tips
+from taspl_core.algorithms import bco, ilpo, modified_tips, offline_taspl, piloting, tips
 from taspl_core.algorithms.piloting import Result
 from taspl_core.config import EnvDefaults, env_defaults
 from taspl_core.demos import collect_state_demos
@@ -192,13 +192,27 @@ def _reuse_bco(ctx: Context, agent, env: TaskEnv, eval_env: TaskEnv, seed: int) 
     )
 
 
+def _teach_ilpo(ctx: Context, env: TaskEnv, eval_env: TaskEnv):
+    agent = ilpo.fit(env, _demos(ctx, env), ctx.cfg, ctx.rng)
+    result = ilpo.run(env, eval_env, agent, ctx.cfg.teach_steps, ctx.cfg, ctx.spec.seed)
+    return agent, result
+
+
+def _reuse_ilpo(ctx: Context, agent, env: TaskEnv, eval_env: TaskEnv, seed: int) -> Result:
+    return ilpo.run(
+        env, eval_env, ilpo.relearn(agent, env, ctx.cfg), ctx.cfg.reuse_steps, ctx.cfg, seed
+    )
+
+
 @dataclass(frozen=True)
 class Algorithm:
     """How an algorithm teaches in the original environment and is reused in a changed one."""
 
     teach: Any
     reuse: Any
-    uses_fdm: bool = True
+    model: str = ""
+    """What the tables show in the FDM column for an algorithm without an FDM (its own
+    model of the dynamics); empty for those that use the --fdm strategy."""
 
 
 ALGORITHMS: dict[str, Algorithm] = {
@@ -216,7 +230,8 @@ ALGORITHMS: dict[str, Algorithm] = {
             offline_taspl, False, ctx, st, env, ev, seed
         ),
     ),
-    "bco": Algorithm(_teach_bco, _reuse_bco, uses_fdm=False),
+    "bco": Algorithm(_teach_bco, _reuse_bco, model="idm"),
+    "ilpo": Algorithm(_teach_ilpo, _reuse_ilpo, model="latent"),
     "modified-tips": Algorithm(
         lambda ctx, env, ev: _teach_interactive(modified_tips, ctx, env, ev),
         lambda ctx, st, env, ev, seed: _reuse_interactive(
@@ -225,20 +240,22 @@ ALGORITHMS: dict[str, Algorithm] = {
     ),
 }
 """piloting and offline-taspl reuse pi_o with no teacher; tips keeps its teacher; bco
-relabels its demonstrations with an IDM learned in the changed environment;
-modified-tips retrains its state-action policy there from its pi_o (Alg. 8), no teacher."""
+relabels its demonstrations with an IDM learned in the changed environment; ilpo keeps
+its latent policy and model and learns its action remapping anew there; modified-tips
+retrains its state-action policy there from its pi_o (Alg. 8), no teacher."""
 
 
-def _variant_seed(spec: RunSpec, variant: Variant) -> int:
+def reuse_seed(run_seed: int, variant: Variant) -> int:
     """The reuse phase's seed: fixed by run seed and variant, whatever else the grid holds."""
-    return spec.seed + 1000 * (1 + zlib.crc32(variant.label.encode()) % 100_000)
+    return run_seed + 1000 * (1 + zlib.crc32(variant.label.encode()) % 100_000)
 
 
 def _fdm_label(spec: RunSpec, changed: bool) -> str:
     """The FDM strategy as the tables show it: `teach>reuse` where the two differ; BCO has
-    no FDM (its IDM is always learned from random play)."""
-    if not ALGORITHMS[spec.algorithm].uses_fdm:
-        return "idm"
+    no FDM (its IDM is always learned from random play), nor has ILPO (its latent model)."""
+    model = ALGORITHMS[spec.algorithm].model
+    if model:
+        return model
     if spec.reuse_fdm and spec.reuse_fdm != spec.fdm:
         return f"{spec.fdm}>{spec.reuse_fdm}" if changed else spec.fdm
     return spec.fdm
@@ -257,7 +274,7 @@ def run(spec: RunSpec) -> RunOutput:
     for variant in spec.variants:
         changed = TaskEnv(spec.env, variant.name, variant.overrides)
         changed_eval = TaskEnv(spec.env, variant.name, variant.overrides)
-        result = algo.reuse(ctx, state, changed, changed_eval, _variant_seed(spec, variant))
+        result = algo.reuse(ctx, state, changed, changed_eval, reuse_seed(spec.seed, variant))
         rows.append(_row(spec, variant.label, cfg.target(variant.name), result, teach))
         curves.append(_curve(spec, variant.label, result))
     return RunOutput(rows, curves)
