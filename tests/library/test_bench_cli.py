@@ -7,8 +7,11 @@ import csv
 
 import pytest
 
+from taspl_core.algorithms import piloting
 from taspl_core.bench.cli import COLUMNS, main
-from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play
+from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play, reuse_starts
+from taspl_core.bench.runner import RunSpec, Variant, run
+from taspl_core.config import env_defaults
 from taspl_core.gym_tasks import TaskEnv
 
 
@@ -102,3 +105,20 @@ def test_pendulum_dynamic_programming_swings_up_and_beats_doing_nothing() -> Non
     starts = [0, 1, 2]
     planned, idle = play(optimum, starts), play(lambda s, t: 2, starts)
     assert planned.mean() > -400 and idle.mean() < -800, (planned, idle)
+
+
+def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_policy_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The optimum quoted per variant is computed on exactly the reuse phase's starts."""
+    seen: list[tuple[str, list[int]]] = []
+
+    def record(env, act, episodes, seeds):
+        seen.append((env.variant, list(seeds[:episodes])))
+        return 0.0
+
+    monkeypatch.setattr(piloting, "evaluate", record)
+    quick = {"n_explore": 5, "fdm_init_updates": 1, "teach_steps": 1, "reuse_steps": 1}
+    run(RunSpec("piloting", "Pendulum-v1", "offline", 0, (Variant("fn"),), quick))
+    episodes = env_defaults("Pendulum-v1").eval_episodes
+    assert {tuple(s) for v, s in seen if v == "fn"} == {tuple(reuse_starts("fn", 1, episodes))}

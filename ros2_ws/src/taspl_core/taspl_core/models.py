@@ -199,20 +199,21 @@ class Trainer:
         return float(loss.detach())
 
 
-def _t(x: np.ndarray) -> torch.Tensor:
+def float_tensor(x: np.ndarray) -> torch.Tensor:
+    """float32, the dtype of every model here (NumPy states are float64)."""
     return torch.as_tensor(np.asarray(x, dtype=np.float32))
 
 
 def policy_loss(policy: TaskPolicy, o: np.ndarray, o_target: np.ndarray) -> torch.Tensor:
     """MSE in units of e_o, so every observed dim counts the same."""
-    return (((policy(_t(o)) - _t(o_target)) / policy.e_o) ** 2).mean()
+    return (((policy(float_tensor(o)) - float_tensor(o_target)) / policy.e_o) ** 2).mean()
 
 
 def fdm_loss(fdm: ForwardModel, s: np.ndarray, a: np.ndarray, s_next: np.ndarray) -> torch.Tensor:
     """MSE of the predicted change, in units of delta_scale."""
     a_t = torch.as_tensor(a)
-    return (((fdm(_t(s), a_t) - _t(s_next)) / fdm.delta_scale) ** 2).mean()
+    return (((fdm(float_tensor(s), a_t) - float_tensor(s_next)) / fdm.delta_scale) ** 2).mean()
 
 
 def action_loss(policy: StateActionPolicy, s: np.ndarray, a: np.ndarray) -> torch.Tensor:
-    return nn.functional.cross_entropy(policy(_t(s)), torch.as_tensor(a).long())
+    return nn.functional.cross_entropy(policy(float_tensor(s)), torch.as_tensor(a).long())

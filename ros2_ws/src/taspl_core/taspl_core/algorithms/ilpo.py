@@ -30,14 +30,10 @@ from taspl_core.buffers import RingBuffer
 from taspl_core.config import EnvDefaults
 from taspl_core.evaluation import Curve, eval_seeds, evaluate
 from taspl_core.gym_tasks import TaskEnv
-from taspl_core.models import Trainer, mlp
+from taspl_core.models import Trainer, float_tensor, mlp
 
 RANDOM_ACTION_FRAC = 0.2
 """Share of random actions while the remapping learns (ILPO's reference code: 0.2)."""
-
-
-def _t(x: np.ndarray) -> torch.Tensor:
-    return torch.as_tensor(np.asarray(x), dtype=torch.float32)
 
 
 class LatentModel(nn.Module):
@@ -48,8 +44,8 @@ class LatentModel(nn.Module):
         dim, k = env.spec.state_dim, env.spec.num_actions
         self.generator = mlp(dim + k, cfg.fdm.layers, dim)
         self.policy = mlp(dim, cfg.policy.layers, k)
-        self.register_buffer("scale", _t(env.task.state_scale))
-        self.register_buffer("delta", _t(env.task.delta_scale))
+        self.register_buffer("scale", float_tensor(env.task.state_scale))
+        self.register_buffer("delta", float_tensor(env.task.delta_scale))
         self.register_buffer("eye", torch.eye(k))
 
     def changes(self, s: torch.Tensor) -> torch.Tensor:
@@ -70,13 +66,14 @@ class LatentModel(nn.Module):
     @torch.no_grad()
     def nearest_latent(self, s: np.ndarray, s2: np.ndarray) -> int:
         """The latent action whose predicted next state is closest to the observed s2."""
-        s_t = _t(s)[None]
-        err = ((self.changes(s_t)[0] - (_t(s2) - s_t[0]) / self.delta) ** 2).sum(-1)
+        s_t = float_tensor(s)[None]
+        err = ((self.changes(s_t)[0] - (float_tensor(s2) - s_t[0]) / self.delta) ** 2).sum(-1)
         return int(err.argmin())
 
     @torch.no_grad()
     def latent_action(self, s: np.ndarray) -> int:
-        return int(self.policy(_t(s)[None] / self.scale)[0].argmax())
+        """The latent action the demonstrator most likely took in s."""
+        return int(self.policy(float_tensor(s)[None] / self.scale)[0].argmax())
 
 
 class ActionRemap(nn.Module):
@@ -85,8 +82,8 @@ class ActionRemap(nn.Module):
     def __init__(self, env: TaskEnv, cfg: EnvDefaults):
         super().__init__()
         dim, k = env.spec.state_dim, env.spec.num_actions
-        self.net = mlp(dim + k, cfg.policy.layers, env.spec.num_actions)
-        self.register_buffer("scale", _t(env.task.state_scale))
+        self.net = mlp(dim + k, cfg.policy.layers, env.spec.num_actions)  # real actions
+        self.register_buffer("scale", float_tensor(env.task.state_scale))
         self.register_buffer("eye", torch.eye(k))
 
     def forward(self, s: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
@@ -102,8 +99,9 @@ class Agent:
 
     @torch.no_grad()
     def act(self, s: np.ndarray) -> int:
+        """Greedy: the real action that the remapping says produces p's latent action."""
         z = torch.tensor([self.model.latent_action(s)])
-        return int(self.remap(_t(s)[None], z)[0].argmax())
+        return int(self.remap(float_tensor(s)[None], z)[0].argmax())
 
 
 def fit(
@@ -112,7 +110,7 @@ def fit(
     """Phase 1: G and p from the (s, s') demonstrations; the remapping still untrained."""
     model = LatentModel(env, cfg)
     trainer = Trainer(model, cfg.fdm.lr)
-    s, s2 = _t(demos[0]), _t(demos[1])
+    s, s2 = float_tensor(demos[0]), float_tensor(demos[1])
     for _ in range(cfg.offline_updates):
         idx = torch.as_tensor(rng.integers(0, len(s), size=cfg.policy.batch))
         trainer.step(model.loss(s[idx], s2[idx]))
@@ -149,7 +147,7 @@ def run(
         if t % cfg.t_update == 0:
             for _ in range(cfg.t_update):
                 states, actions, latents = labelled.sample(cfg.policy.batch, rng)
-                logits = agent.remap(_t(states), torch.as_tensor(latents))
+                logits = agent.remap(float_tensor(states), torch.as_tensor(latents))
                 trainer.step(nn.functional.cross_entropy(logits, torch.as_tensor(actions)))
         if t % cfg.eval_every == 0:
             curve.add(t, evaluate(eval_env, agent.act, cfg.eval_episodes, seeds), 0.0, 0)

@@ -11,7 +11,9 @@ Gymnasium env, from the bench's evaluation starts and from 100 random starts.
 The DP's own value at the starts is its estimate of the optimum; the return it
 plays is what a policy achieves. With --variant it does the same in each
 changed environment, from the starts the bench evaluates the reused policy on,
-beside Table I's return for it.
+beside Table I's return for it. The starts are those of a bench run with
+seeds 0..runs-1 and the default --eval-episodes (no --seed-offset, --quick or
+--set, which change them).
 """
 
 from __future__ import annotations
@@ -129,16 +131,21 @@ def _stats(x: np.ndarray) -> str:
     return f"{x.mean():.1f} ± {x.std():.1f}"
 
 
-def _variants_table(names: list[str], runs: int) -> None:
+def reuse_starts(variant: str, runs: int, episodes: int) -> list[int]:
+    """The reset seeds of the bench's evaluations of a policy reused in `variant`."""
+    return [
+        s for run in range(runs) for s in eval_seeds(reuse_seed(run, Variant(variant)), episodes)
+    ]
+
+
+def _variants_table(names: list[str], runs: int, episodes: int) -> None:
     """The optimum in each changed environment, from the bench's reuse evaluation starts."""
-    episodes = env_defaults(ENV).eval_episodes
     print("| modification | Table I return | dynamic programming, its value estimate | played |")
     print("|---|---|---|---|")
     for name in names:
         env = TaskEnv(ENV, name)
         optimum = GridPolicy(PendulumModel.of(env))
-        seeds = [reuse_seed(run, Variant(name)) for run in range(runs)]
-        starts = [s for seed in seeds for s in eval_seeds(seed, episodes)]
+        starts = reuse_starts(name, runs, episodes)
         estimate = np.array([optimum.value(env.reset(seed=s)) for s in starts])
         played = play(optimum, starts, name)
         target = env_defaults(ENV).target(name)
@@ -174,7 +181,7 @@ def main() -> None:
         print(f"| {name} | {' | '.join(_stats(play(act, c)) for c in columns)} |")
     if variants:
         print()
-        _variants_table(variants, args.runs)
+        _variants_table(variants, args.runs, episodes)
 
 
 if __name__ == "__main__":
