@@ -5,7 +5,10 @@
 2. the `sim` node's physics rate in lockstep (mj_step/s while it handles
    commands, publishing included) against (1), for each task;
 3. the whole lockstep loop sim -> tracker -> trivial responder -> sim, in
-   control ticks per second.
+   control ticks per second;
+4. what one mocap pose costs the publishing thread, with nobody subscribed and
+   with the real tracker subscribed in its own process, beside what the 2x
+   budget of (2) leaves a control period for everything but physics.
 The sim and tracker run as real processes on a private ROS domain.
 """
 
@@ -132,6 +135,69 @@ def isolated_node_rate(task: str, periods: int) -> float:
     return rate
 
 
+def publish_cost(task: str, messages: int) -> tuple[float, float]:
+    """Thread CPU (us) of one packed-pose publish with the sim's QoS: nobody subscribed, then
+    the tracker (its own process) subscribed, as in the loop. Bursts of 10, as a period."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+
+    from taspl_sim.nodes.common import LOCKSTEP_QOS, defaults
+    from taspl_sim.nodes.pose_cdr import pose_stamped_packer
+    from taspl_sim.tracking import pose_topic
+
+    domain = random.randint(150, 230)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("bench_publisher", context=ctx)
+    body = make_task(task, "nominal").tracked_bodies[0]
+    pub = node.create_publisher(
+        PoseStamped, pose_topic(defaults("sim")["mocap_namespace"], body), LOCKSTEP_QOS
+    )
+    pack = pose_stamped_packer("world")
+
+    def per_publish() -> float:
+        t0 = time.thread_time()
+        for i in range(messages):
+            pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
+            if i % 10 == 9:
+                time.sleep(0.001)
+        return (time.thread_time() - t0) / messages * 1e6
+
+    alone = per_publish()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    tracker = subprocess.Popen(
+        ["tracker", "--ros-args", "-p", f"task:={task}"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if pub.get_subscription_count() < 1:
+            raise RuntimeError("the tracker did not subscribe within 30 s")
+        time.sleep(1.0)
+        subscribed = per_publish()
+    finally:
+        tracker.send_signal(signal.SIGINT)
+        tracker.wait(10)
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    return alone, subscribed
+
+
+def _period(task: str, raw: float) -> tuple[int, float]:
+    """Messages the sim publishes per control period in lockstep (poses of every tracked body
+    at the mocap rate, joint states, true state, clock) and that period's physics in us."""
+    from taspl_sim.nodes.common import defaults
+
+    world = TaskWorld(make_task(task, "nominal"))
+    period_s = world.substeps * world.model.opt.timestep
+    poses = round(defaults("sim")["mocap_rate_hz"] * period_s) * len(world.task.tracked_bodies)
+    return poses + 3, world.substeps / raw * 1e6
+
+
 def _overrides(task: str) -> list:
     from rclpy.parameter import Parameter
 
@@ -162,6 +228,19 @@ def main() -> None:
         print(
             f"| {task} | {rate:.0f} | {wall:,.0f} | {cpu:,.0f} | {alone:,.0f} | {base:,.0f} | "
             f"{base / wall:.2f}x | {base / cpu:.2f}x | {base / alone:.2f}x |"
+        )
+    print(
+        "\n| task | pose publish, nobody subscribed (us) | tracker subscribed (us) "
+        "| physics a period (us) = the 2x budget for the rest | messages a period | "
+        "their publishes (us) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for task in VARIANTS:
+        alone, subscribed = publish_cost(task, 20 * args.ticks)
+        n, physics = _period(task, raw[task, "nominal"])
+        print(
+            f"| {task} | {alone:.1f} | {subscribed:.1f} | {physics:.0f} | {n} "
+            f"| {n * subscribed:.0f} |"
         )
 
 
