@@ -122,3 +122,21 @@ def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_pol
     run(RunSpec("piloting", "Pendulum-v1", "offline", 0, (Variant("fn"),), quick))
     episodes = env_defaults("Pendulum-v1").eval_episodes
     assert {tuple(s) for v, s in seen if v == "fn"} == {tuple(reuse_starts("fn", 1, episodes))}
+
+
+@pytest.mark.learning
+def test_a_variants_results_do_not_depend_on_the_other_variants_of_the_run() -> None:
+    """Reusing in fn alone or after mph gives the same fn curve, to the last digit: the new
+    FDM of each changed environment draws its weights from torch's RNG."""
+    short = {"teach_steps": 100, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 50}
+
+    def fn_curve(variants: tuple[str, ...]) -> list[float]:
+        spec = RunSpec(
+            "piloting", "CartPole-v1", "offline", 0, tuple(map(Variant, variants)), short
+        )
+        out = run(spec)
+        return next(c["returns"] for c in out.curves if c["variant"] == "fn")
+
+    alone = fn_curve(("fn",))
+    assert fn_curve(("mph", "fn")) == alone
+    assert len(set(alone)) > 1  # a curve that moves, so equal curves mean equal runs

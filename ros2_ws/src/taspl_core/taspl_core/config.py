@@ -46,6 +46,8 @@ class EnvDefaults:
     target_return: float = 0.0
     variant_targets: dict[str, float] = field(default_factory=dict)
     fdm_init_updates: int = 1000
+    """Gradient steps fitting f (or BCO's IDM) on the N_e random samples before acting; for the
+    Gymnasium tasks 32-64 passes over them at the batch sizes of Table 5-1."""
     fdm_online_updates: int = 3
     """Gradient steps on E every T_update steps while acting (Alg. 5 line 7, Alg. 1 line 20)."""
     policy_batch_updates: int = 5
@@ -129,6 +131,7 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
         teach_steps=2000,
         reuse_steps=1000,
         eval_episodes=2,
+        fdm_init_updates=10_000,  # N_e is 5000 here: 64 passes, as Pendulum's and Acrobot's 1000
         target_return=-164.9,
         variant_targets={
             "mh": -189.31,

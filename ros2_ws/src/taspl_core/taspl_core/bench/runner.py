@@ -269,9 +269,11 @@ def run(spec: RunSpec) -> RunOutput:
     cfg = env_defaults(spec.env, **spec.overrides)
     ctx = Context(spec, cfg, np.random.default_rng(spec.seed), TaskEnv(spec.env))
     state, teach = algo.teach(ctx, TaskEnv(spec.env), TaskEnv(spec.env))
+    after_teaching = torch.get_rng_state()
     rows = [_row(spec, ORIGINAL, cfg.target_return, teach, teach)]
     curves = [_curve(spec, ORIGINAL, teach)]
     for variant in spec.variants:
+        torch.set_rng_state(after_teaching)  # new models' weights as if it were the only variant
         changed = TaskEnv(spec.env, variant.name, variant.overrides)
         changed_eval = TaskEnv(spec.env, variant.name, variant.overrides)
         result = algo.reuse(ctx, state, changed, changed_eval, reuse_seed(spec.seed, variant))
