@@ -361,12 +361,13 @@ class TaskEnv:
         self.params = resolve_params(env, variant, overrides)
         if self.task.make is not None:
             self.env = self.task.make(variant, self.params)
+            # A robot task's spec is its geometry's own: n(s) asks for the string it has.
+            self.spec = self.env.unwrapped.task_spec
         else:
             self.env = gym.make(self.task.env_id, disable_env_checker=True)
             _apply_params(self.task.env_id, self.env.unwrapped, self.params)
+            self.spec = self.task.spec
         self.unwrapped = self.env.unwrapped
-        # A robot task's spec is its geometry's own: n(s) asks for the string it has.
-        self.spec = self.unwrapped.task_spec if self.task.make is not None else self.task.spec
 
     def _context(self) -> contextlib.AbstractContextManager:
         if self.task.env_id == "LunarLander-v3":

@@ -15,6 +15,7 @@ The sim and tracker run as real processes on a private ROS domain.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import random
 import re
@@ -23,6 +24,8 @@ import signal
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -41,10 +44,28 @@ def raw_rate(task: str, variant: str, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def _domain_env(domain: int) -> dict[str, str]:
+    """The environment of a node process on the private ROS domain `domain`."""
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+@contextlib.contextmanager
+def _ros_context(domain: int) -> Iterator[Any]:
+    """An rclpy context on the private ROS domain `domain`, shut down however the block ends."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        yield ctx
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
 def lockstep_loop(task: str, ticks: int) -> tuple[float, str]:
     """Ticks/s of sim -> tracker -> responder -> sim, and the sim's own stats line."""
     domain = random.randint(150, 230)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = _domain_env(domain)
     logdir = tempfile.mkdtemp()
     procs = []
     for exe in ("sim", "tracker"):
@@ -66,7 +87,6 @@ def lockstep_loop(task: str, ticks: int) -> tuple[float, str]:
 
 def _respond(task: str, ticks: int, domain: int) -> float:
     """Answer every TaskState with a hold command; return ticks/s (the first tick excluded)."""
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -76,51 +96,46 @@ def _respond(task: str, ticks: int, domain: int) -> float:
     from taspl_sim.nodes.common import LOCKSTEP_QOS
 
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = Node("bench_responder", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    pub = node.create_publisher(
-        Float64MultiArray, "/forward_position_controller/commands", LOCKSTEP_QOS
-    )
-    hold = Float64MultiArray()
-    count = [0, 0.0]
+    with _ros_context(domain) as ctx:
+        node = Node("bench_responder", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        pub = node.create_publisher(
+            Float64MultiArray, "/forward_position_controller/commands", LOCKSTEP_QOS
+        )
+        hold = Float64MultiArray()
+        count = [0, 0.0]
 
-    def respond(_: TaskState) -> None:
-        count[0] += 1
-        if count[0] == 2:
-            count[1] = time.perf_counter()
-        if count[0] <= ticks + 1:
-            pub.publish(hold)
+        def respond(_: TaskState) -> None:
+            count[0] += 1
+            if count[0] == 2:
+                count[1] = time.perf_counter()
+            if count[0] <= ticks + 1:
+                pub.publish(hold)
 
-    joints: list = []
-    node.create_subscription(JointState, "/joint_states", joints.append, LOCKSTEP_QOS)
-    while not joints:
-        executor.spin_once(timeout_sec=0.1)
-    hold.data = list(joints[-1].position)
-    node.create_subscription(TaskState, "/taspl/state", respond, LOCKSTEP_QOS)
-    deadline = time.monotonic() + 120
-    while count[0] < ticks + 1 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.1)
-    elapsed = time.perf_counter() - count[1]
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
-    return (count[0] - 2) / elapsed
+        joints: list = []
+        node.create_subscription(JointState, "/joint_states", joints.append, LOCKSTEP_QOS)
+        while not joints:
+            executor.spin_once(timeout_sec=0.1)
+        hold.data = list(joints[-1].position)
+        node.create_subscription(TaskState, "/taspl/state", respond, LOCKSTEP_QOS)
+        deadline = time.monotonic() + 120
+        while count[0] < ticks + 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        elapsed = time.perf_counter() - count[1]
+        executor.shutdown()
+        node.destroy_node()
+        return (count[0] - 2) / elapsed
 
 
 def isolated_node_rate(task: str, periods: int) -> float:
     """mj_step/s of the sim node's command handler in this process with nobody subscribed:
     its own cost (physics, poses, joint states, clock) without DDS delivery."""
-    import rclpy
     from std_msgs.msg import Float64MultiArray
 
     from taspl_sim.nodes.sim import Sim
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(150, 230))
-    try:
+    with _ros_context(random.randint(150, 230)) as ctx:
         node = Sim(context=ctx, parameter_overrides=_overrides(task))
         cmd = Float64MultiArray(data=node.world.joint_positions().tolist())
         for _ in range(10):
@@ -130,8 +145,6 @@ def isolated_node_rate(task: str, periods: int) -> float:
             node._on_command(cmd)
         rate = periods * node.world.substeps / (time.thread_time() - t0)
         node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
     return rate
 
 
@@ -146,45 +159,42 @@ def publish_cost(task: str, messages: int) -> tuple[float, float]:
     from taspl_sim.tracking import pose_topic
 
     domain = random.randint(150, 230)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node("bench_publisher", context=ctx)
-    body = make_task(task, "nominal").tracked_bodies[0]
-    pub = node.create_publisher(
-        PoseStamped, pose_topic(defaults("sim")["mocap_namespace"], body), LOCKSTEP_QOS
-    )
-    pack = pose_stamped_packer("world")
+    with _ros_context(domain) as ctx:
+        node = rclpy.create_node("bench_publisher", context=ctx)
+        body = make_task(task, "nominal").tracked_bodies[0]
+        pub = node.create_publisher(
+            PoseStamped, pose_topic(defaults("sim")["mocap_namespace"], body), LOCKSTEP_QOS
+        )
+        pack = pose_stamped_packer("world")
 
-    def per_publish() -> float:
-        t0 = time.thread_time()
-        for i in range(messages):
-            pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
-            if i % 10 == 9:
-                time.sleep(0.001)
-        return (time.thread_time() - t0) / messages * 1e6
+        def per_publish() -> float:
+            t0 = time.thread_time()
+            for i in range(messages):
+                pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
+                if i % 10 == 9:
+                    time.sleep(0.001)
+            return (time.thread_time() - t0) / messages * 1e6
 
-    alone = per_publish()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    tracker = subprocess.Popen(
-        ["tracker", "--ros-args", "-p", f"task:={task}"],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if pub.get_subscription_count() < 1:
-            raise RuntimeError("the tracker did not subscribe within 30 s")
-        time.sleep(1.0)
-        subscribed = per_publish()
-    finally:
-        tracker.send_signal(signal.SIGINT)
-        tracker.wait(10)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-    return alone, subscribed
+        alone = per_publish()
+        tracker = subprocess.Popen(
+            ["tracker", "--ros-args", "-p", f"task:={task}"],
+            env=_domain_env(domain),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            deadline = time.monotonic() + 30
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if pub.get_subscription_count() < 1:
+                raise RuntimeError("the tracker did not subscribe within 30 s")
+            time.sleep(1.0)
+            subscribed = per_publish()
+        finally:
+            tracker.send_signal(signal.SIGINT)
+            tracker.wait(10)
+            node.destroy_node()
+        return alone, subscribed
 
 
 def _period(task: str, raw: float) -> tuple[int, float]:
