@@ -6,10 +6,12 @@ from __future__ import annotations
 import csv
 
 import pytest
+from matplotlib.axes import Axes
 
 from taspl_core.algorithms import piloting
 from taspl_core.bench.cli import COLUMNS, main
 from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play, reuse_starts
+from taspl_core.bench.plots import plot_curves
 from taspl_core.bench.runner import RunSpec, Variant, run
 from taspl_core.config import env_defaults
 from taspl_core.gym_tasks import TaskEnv
@@ -140,3 +142,25 @@ def test_a_variants_results_do_not_depend_on_the_other_variants_of_the_run() -> 
     alone = fn_curve(("fn",))
     assert fn_curve(("mph", "fn")) == alone
     assert len(set(alone)) > 1  # a curve that moves, so equal curves mean equal runs
+
+
+def test_curves_draw_the_target_return_of_their_env_and_variant(tmp_path, monkeypatch):
+    drawn: list[float] = []
+    real = Axes.axhline
+    monkeypatch.setattr(Axes, "axhline", lambda ax, y, **kw: drawn.append(y) or real(ax, y, **kw))
+    curve = {
+        "algorithm": "piloting",
+        "env": "CartPole-v1",
+        "variant": "fn",
+        "fdm": "true",
+        "seed": 0,
+        "explore_steps": 0,
+        "steps": [0, 50],
+        "returns": [10.0, 500.0],
+        "feedback_rate": [0.0, 0.1],
+        "corrections": [0, 3],
+    }
+    targets = {("CartPole-v1", "fn"): 500.0, ("CartPole-v1", "original"): 499.0}
+    (path,) = plot_curves([curve], tmp_path, targets)
+    assert drawn == [500.0]
+    assert path.name == "curves_CartPole-v1_fn.png" and path.stat().st_size > 1000

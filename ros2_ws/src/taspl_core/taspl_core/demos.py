@@ -12,9 +12,12 @@ import numpy as np
 from taspl_core.gym_tasks import TaskEnv
 from taspl_core.teachers import expert_of
 
+RANDOM_FRAC = 0.2
+"""Share of random actions in the expert's play (the 20 % of Alg. 5)."""
+
 
 def collect_state_demos(
-    env: TaskEnv, steps: int, rng: np.random.Generator, seed: int, random_frac: float = 0.2
+    env: TaskEnv, steps: int, rng: np.random.Generator, seed: int, random_frac: float = RANDOM_FRAC
 ) -> tuple[np.ndarray, np.ndarray]:
     """(s_t, s_{t+1}) pairs of the noisy expert: arrays of shape (n, state_dim)."""
     expert = expert_of(env)

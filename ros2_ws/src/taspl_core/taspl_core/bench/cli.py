@@ -154,7 +154,8 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict]) -> None:
     for c in curves:
         name = f"{c['algorithm']}_{c['env']}_{c['variant']}_{c['fdm']}_s{c['seed']}.json"
         (cdir / name.replace("/", "_")).write_text(json.dumps(c))
-    plots.plot_curves(curves, out)
+    targets = {(r["env"], r["variant"]): r["target_return"] for r in rows}
+    plots.plot_curves(curves, out, targets)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,8 +12,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
-def plot_curves(curves: list[dict], out_dir: Path) -> list[Path]:
-    """One PNG per (env, variant): return mean ± sd over seeds, and the feedback rate.
+def plot_curves(
+    curves: list[dict], out_dir: Path, targets: dict[tuple[str, str], float] | None = None
+) -> list[Path]:
+    """One PNG per (env, variant): return mean ± sd over seeds, the feedback rate, and the
+    target return of `targets[(env, variant)]` (Table I's) as a dashed line.
 
     The x axis counts every environment step, random-exploration ones included
     (the curves of an offline-learned FDM start after its N_e steps, as in Fig. 6-3).
@@ -35,6 +38,9 @@ def plot_curves(curves: list[dict], out_dir: Path) -> list[Path]:
             (line,) = ax.plot(x, mean, label=f"{label}, {len(runs)} seeds")
             ax.fill_between(x, mean - sd, mean + sd, color=line.get_color(), alpha=0.2)
             ax_fb.plot(x, fb.mean(0), color=line.get_color())
+        target = (targets or {}).get((env, variant))
+        if target is not None:
+            ax.axhline(target, color="grey", linestyle="--", label=f"target {target:g}")
         ax.set_title(f"{env} - {variant}")
         ax.set_ylabel("evaluation return")
         ax.legend(fontsize=7)
