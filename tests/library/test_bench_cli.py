@@ -18,7 +18,12 @@ from taspl_core.gym_tasks import TaskEnv
 
 
 @pytest.mark.learning
-def test_quick_cell_writes_summary_table_and_plots(tmp_path):
+def test_quick_cell_writes_summary_table_and_plots(tmp_path, monkeypatch):
+    drawn: list[float] = []
+    real_axhline = Axes.axhline
+    monkeypatch.setattr(
+        Axes, "axhline", lambda ax, y, **kw: drawn.append(y) or real_axhline(ax, y, **kw)
+    )
     rc = main(
         [
             "--algorithm",
@@ -48,6 +53,7 @@ def test_quick_cell_writes_summary_table_and_plots(tmp_path):
     table = (tmp_path / "table.md").read_text()
     assert "| CartPole-v1 | No modification | offline |" in table
     assert (tmp_path / "curves_CartPole-v1_original.png").stat().st_size > 1000
+    assert sorted(drawn) == [500.0, 500.0]  # each plot's target, Table I's for CartPole
     assert len(list((tmp_path / "curves").glob("*.json"))) == 2
 
 

@@ -2,20 +2,32 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from taspl_core.bench.fdm_coverage import behaviours, fit, play, score
+from taspl_core.bench.fdm_coverage import fit, main, score, transitions
+from taspl_core.config import env_defaults
+from taspl_core.dynamics import Dynamics
 from taspl_core.gym_tasks import TaskEnv
 
 
-def test_play_records_each_behaviours_transitions() -> None:
+def test_transitions_record_every_step_and_where_episodes_end() -> None:
     env = TaskEnv("CartPole-v1")
-    states, actions, nexts, ends = play(env, behaviours(env)["random"], 50, seed=3)
+    states, actions, nexts, ends = transitions(env, "random", 50, seed=3)
     assert states.shape == nexts.shape == (50, 4)
     assert set(actions) == {0, 1}
     assert ends.any() and not ends.all()  # random play drops the pole within 50 steps
-    again = play(env, behaviours(env)["random"], 50, seed=3)
-    assert (again[1] == actions).all()
+    assert (transitions(env, "random", 50, seed=3)[1] == actions).all()
+    expert_ends = transitions(env, "expert", 200, seed=3)[3]
+    assert not expert_ends.any()  # the noisy expert keeps it up
+
+
+def test_the_true_model_scores_no_error_and_names_every_action() -> None:
+    env = TaskEnv("CartPole-v1")
+    true_f = Dynamics(env, "true", env_defaults("CartPole-v1"), np.random.default_rng(0))
+    accuracy, error = score(env, true_f, transitions(env, "random", 200, seed=5))
+    assert accuracy == 1.0
+    assert error < 1e-6
 
 
 @pytest.mark.learning
@@ -24,17 +36,14 @@ def test_f_from_random_play_errs_where_the_lunarlander_expert_goes() -> None:
     the first predicts the second far worse than f fitted on as many of the expert's steps
     (5 seeds of `fdm_coverage`: 2.9-11.8 against 0.5-1.0 delta_scale units)."""
     env = TaskEnv("LunarLander-v3")
-    held_out = play(env, behaviours(env)["expert"], 1000, seed=10_000)
+    held_out = transitions(env, "expert", 1000, seed=10_000)
     _, from_random = score(env, fit(env, "random", 0), held_out)
     _, from_expert = score(env, fit(env, "expert", 0), held_out)
     assert from_random > 3 * from_expert
 
 
-def test_an_unknown_env_is_refused(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
-    from taspl_core.bench import fdm_coverage
-
-    monkeypatch.setattr("sys.argv", ["fdm_coverage", "--env", "Nope-v0"])
+def test_an_unknown_env_is_refused_with_the_valid_ones(capsys) -> None:
     with pytest.raises(SystemExit) as err:
-        fdm_coverage.main()
+        main(["--env", "Nope-v0"])
     assert err.value.code == 2
     assert "CartPole-v1" in capsys.readouterr().err

@@ -130,8 +130,8 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
         policy=NetConfig((128, 128), 0.005, 64),
         teach_steps=2000,
         reuse_steps=1000,
-        # One episode's return spreads by about 200 here: with 2 episodes per seed the
-        # 10-seed mean moved by more than the 25 between Table I's targets.
+        # With 2 episodes per seed the 10-seed mean swung by about ±80 between evaluation
+        # points, more than the 25 between Table I's targets (docs/benchmarks.md).
         eval_episodes=10,
         fdm_init_updates=10_000,  # N_e is 5000 here: 64 passes, as Pendulum's and Acrobot's 1000
         target_return=-164.9,

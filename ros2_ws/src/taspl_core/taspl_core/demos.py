@@ -10,25 +10,37 @@ from __future__ import annotations
 import numpy as np
 
 from taspl_core.gym_tasks import TaskEnv
+from taspl_core.rollout import rollout
 from taspl_core.teachers import expert_of
 
 RANDOM_FRAC = 0.2
 """Share of random actions in the expert's play (the 20 % of Alg. 5)."""
 
 
+class NoisyExpert:
+    """The expert with a share of its actions replaced by random ones; `by_expert` says
+    whether the last action was the expert's own."""
+
+    def __init__(self, env: TaskEnv, rng: np.random.Generator, random_frac: float = RANDOM_FRAC):
+        self.expert = expert_of(env)
+        self.num_actions = env.spec.num_actions
+        self.rng = rng
+        self.random_frac = random_frac
+        self.by_expert = False
+
+    def __call__(self, s: np.ndarray) -> int:
+        self.by_expert = self.rng.random() >= self.random_frac
+        return self.expert(s) if self.by_expert else int(self.rng.integers(self.num_actions))
+
+
 def collect_state_demos(
     env: TaskEnv, steps: int, rng: np.random.Generator, seed: int, random_frac: float = RANDOM_FRAC
 ) -> tuple[np.ndarray, np.ndarray]:
     """(s_t, s_{t+1}) pairs of the noisy expert: arrays of shape (n, state_dim)."""
-    expert = expert_of(env)
+    act = NoisyExpert(env, rng, random_frac)
     states, nexts = [], []
-    s = env.reset(seed=seed)
-    for _ in range(steps):
-        by_expert = rng.random() >= random_frac
-        a = expert(s) if by_expert else int(rng.integers(env.spec.num_actions))
-        s2, _, terminated, truncated = env.step(a)
-        if by_expert:
+    for s, _, s2, _ in rollout(env, act, steps, seed):
+        if act.by_expert:
             states.append(s)
             nexts.append(s2)
-        s = env.reset() if terminated or truncated else s2
     return np.array(states), np.array(nexts)

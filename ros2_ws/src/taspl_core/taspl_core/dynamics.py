@@ -19,6 +19,7 @@ from taspl_core.config import EnvDefaults
 from taspl_core.gym_tasks import TaskEnv
 from taspl_core.iidm import AllActionsModel, true_model
 from taspl_core.models import ForwardModel, Trainer, fdm_loss
+from taspl_core.rollout import rollout
 
 FDM_STRATEGIES = ("true", "online", "offline", "online-init", "offline-init")
 
@@ -74,12 +75,10 @@ class Dynamics:
         if not self.strategy.startswith("offline"):
             return 0
         env, n = self.env, self.cfg.n_explore
-        s = env.reset(seed=seed)
-        for _ in range(n):
-            a = int(self.rng.integers(env.spec.num_actions))
-            s2, _, terminated, truncated = env.step(a)
+        for s, a, s2, _ in rollout(
+            env, lambda s: int(self.rng.integers(env.spec.num_actions)), n, seed
+        ):
             self.buffer.add(s, a, env.spec.unwrap_next(s, s2))
-            s = env.reset() if terminated or truncated else s2
         for _ in range(self.cfg.fdm_init_updates):
             self.update()
         return n

@@ -5,14 +5,15 @@
 The offline FDM strategy fits f on N_e random-policy steps before the policy
 acts, so a policy reused in a changed environment acts at step 0 with an f
 that has seen only random play. This fits f exactly so (the bench's
-`Dynamics`, the env's N_e and fdm_init_updates) and, as a reference, on as
-many steps of the closed-form expert's play (20 % random actions, as the
-demonstrations have), then scores both on held-out play of each kind:
+`Dynamics`, the env's N_e and fdm_init_updates) and, as a reference, on N_e
+steps of the closed-form expert's play with 20 % random actions (every step,
+the random ones too, since f needs every action's outcome), then scores both
+on held-out play of each kind:
 
 - inverse accuracy: how often the IIDM, given the real next state as its
   target, names the action that was taken (the IIDM's job, with its w);
-- error: the median over transitions of the w-weighted RMS of f(s, a) - s',
-  each dim in units of its delta_scale.
+- error: the median over transitions of the RMS of f(s, a) - s' over the
+  dims the IIDM weighs, each in units of its delta_scale.
 
 Every transition counts, also those whose actions cannot be told apart (a
 lander at rest), so not even a perfect f scores an accuracy of 1.
@@ -22,54 +23,51 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from typing import Literal, get_args
 
 import numpy as np
 import torch
 
 from taspl_core.config import env_defaults
-from taspl_core.demos import RANDOM_FRAC
+from taspl_core.demos import NoisyExpert
 from taspl_core.dynamics import Dynamics, set_torch_threads
 from taspl_core.gym_tasks import TASKS, TaskEnv
 from taspl_core.iidm import IIDM
-from taspl_core.teachers import expert_of
+from taspl_core.rollout import rollout
 
-Behaviour = Callable[[np.ndarray, np.random.Generator], int]
+Play = Literal["random", "expert"]
+PLAYS: tuple[Play, ...] = get_args(Play)
 Transitions = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-"""(s, a, s', whether s' ended its episode)"""
+"""(s, a, s' unwrapped as f predicts it, whether s' ended its episode)"""
 
 
-def behaviours(env: TaskEnv) -> dict[str, Behaviour]:
-    expert = expert_of(env)
-    n = env.spec.num_actions
-
-    def noisy_expert(s: np.ndarray, rng: np.random.Generator) -> int:
-        return int(rng.integers(n)) if rng.random() < RANDOM_FRAC else expert(s)
-
-    return {"random": lambda s, rng: int(rng.integers(n)), "expert": noisy_expert}
+def behaviour(env: TaskEnv, play: Play, rng: np.random.Generator) -> Callable[[np.ndarray], int]:
+    """Random actions, or the noisy expert of the offline algorithms' demonstrations."""
+    if play == "random":
+        return lambda s: int(rng.integers(env.spec.num_actions))
+    return NoisyExpert(env, rng)
 
 
-def play(env: TaskEnv, act: Behaviour, steps: int, seed: int) -> Transitions:
-    """`steps` steps of `act`, s' unwrapped as f predicts it."""
-    rng = np.random.default_rng(seed)
-    rows = []
-    s = env.reset(seed=seed)
-    for _ in range(steps):
-        a = act(s, rng)
-        s2, _, terminated, truncated = env.step(a)
-        rows.append((s, a, env.spec.unwrap_next(s, s2), terminated or truncated))
-        s = env.reset() if terminated or truncated else s2
+def transitions(env: TaskEnv, play: Play, steps: int, seed: int) -> Transitions:
+    """`steps` steps of `play`, each one recorded."""
+    act = behaviour(env, play, np.random.default_rng(seed))
+    rows = [
+        (s, a, env.spec.unwrap_next(s, s2), done)
+        for s, a, s2, done in rollout(env, act, steps, seed)
+    ]
     return tuple(np.array(column) for column in zip(*rows, strict=True))
 
 
-def fit(env: TaskEnv, behaviour: str, seed: int) -> Dynamics:
-    """f as the offline strategy fits it, on random play or on the same count of expert play."""
+def fit(env: TaskEnv, play: Play, seed: int) -> Dynamics:
+    """f as the offline strategy fits it: on its own N_e random steps, or on N_e of the
+    noisy expert's."""
     cfg = env_defaults(env.task.env_id)
     torch.manual_seed(seed)
     dynamics = Dynamics(env, "offline", cfg, np.random.default_rng(seed))
-    if behaviour == "random":
+    if play == "random":
         dynamics.explore(seed)
         return dynamics
-    states, actions, nexts, _ = play(env, behaviours(env)[behaviour], cfg.n_explore, seed)
+    states, actions, nexts, _ = transitions(env, play, cfg.n_explore, seed)
     for s, a, s2 in zip(states, actions, nexts, strict=True):
         dynamics.buffer.add(s, a, s2)
     for _ in range(cfg.fdm_init_updates):
@@ -78,43 +76,43 @@ def fit(env: TaskEnv, behaviour: str, seed: int) -> Dynamics:
 
 
 def score(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> tuple[float, float]:
-    """(inverse accuracy, median weighted error in delta_scale units) on `held_out`."""
+    """(inverse accuracy, median error in delta_scale units) on `held_out`."""
     iidm = IIDM(env.spec, dynamics.model)
-    w = np.asarray(env.spec.weights) > 0
+    observed = np.asarray(env.spec.observed)
+    weighed = np.asarray(env.spec.weights) > 0
     delta = np.asarray(env.task.delta_scale)
     hits, errors = [], []
-    observed = np.asarray(env.spec.observed)
     for s, a, s2 in zip(*held_out[:3], strict=True):
         hits.append(iidm(s, s2[observed]) == a)
         err = (dynamics.model(s)[a] - s2) / delta
-        errors.append(np.sqrt(np.mean(err[w] ** 2)))
+        errors.append(np.sqrt(np.mean(err[weighed] ** 2)))
     return float(np.mean(hits)), float(np.median(errors))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="LunarLander-v3", choices=list(TASKS))
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="f's fitted per kind of play")
     parser.add_argument("--steps", type=int, default=3000, help="held-out steps of each play")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     set_torch_threads()
     env = TaskEnv(args.env)
-    kinds = list(behaviours(env))
-    held_out = {kind: play(env, behaviours(env)[kind], args.steps, 10_000) for kind in kinds}
-    for kind, (_, _, _, ends) in held_out.items():
-        print(f"held-out {kind} play: {ends.sum()} episodes ended in {args.steps} steps")
-    print()
-    head = " | ".join(f"on {k} play: inverse accuracy | error" for k in kinds)
-    print(f"| f fitted on | seed | {head} |\n|---|---|{'---|---|' * len(kinds)}")
-    for fitted_on in kinds:
+    held_out = {play: transitions(env, play, args.steps, 10_000) for play in PLAYS}
+    for play, (_, _, _, ends) in held_out.items():
+        print(f"held-out {play} play: {ends.sum()} episodes ended in {args.steps} steps")
+    head = " | ".join(f"on {play} play: inverse accuracy | error" for play in PLAYS)
+    print(f"\n| f fitted on | seed | {head} |\n|---|---|{'---|---|' * len(PLAYS)}")
+    for fitted_on in PLAYS:
         results = []
         for seed in range(args.seeds):
             dynamics = fit(env, fitted_on, seed)
-            results.append([v for k in kinds for v in score(env, dynamics, held_out[k])])
+            results.append([v for p in PLAYS for v in score(env, dynamics, held_out[p])])
             print(f"| {fitted_on} | {seed} | {' | '.join(f'{v:.2f}' for v in results[-1])} |")
         mean = np.mean(results, axis=0)
         print(f"| {fitted_on} | mean | {' | '.join(f'{v:.2f}' for v in mean)} |")
+    env.close()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
