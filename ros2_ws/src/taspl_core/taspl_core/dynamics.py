@@ -75,9 +75,11 @@ class Dynamics:
         if not self.strategy.startswith("offline"):
             return 0
         env, n = self.env, self.cfg.n_explore
-        for s, a, s2, _ in rollout(
-            env, lambda s: int(self.rng.integers(env.spec.num_actions)), n, seed
-        ):
+
+        def random_action(_: np.ndarray) -> int:
+            return int(self.rng.integers(env.spec.num_actions))
+
+        for s, a, s2, _ in rollout(env, random_action, n, seed):
             self.buffer.add(s, a, env.spec.unwrap_next(s, s2))
         for _ in range(self.cfg.fdm_init_updates):
             self.update()
