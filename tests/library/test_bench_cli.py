@@ -17,13 +17,17 @@ from taspl_core.config import env_defaults
 from taspl_core.gym_tasks import TaskEnv
 
 
+@pytest.fixture
+def drawn(monkeypatch) -> list[float]:
+    """The y of every horizontal line the plots draw (the target returns)."""
+    ys: list[float] = []
+    real = Axes.axhline
+    monkeypatch.setattr(Axes, "axhline", lambda ax, y, **kw: ys.append(y) or real(ax, y, **kw))
+    return ys
+
+
 @pytest.mark.learning
-def test_quick_cell_writes_summary_table_and_plots(tmp_path, monkeypatch):
-    drawn: list[float] = []
-    real_axhline = Axes.axhline
-    monkeypatch.setattr(
-        Axes, "axhline", lambda ax, y, **kw: drawn.append(y) or real_axhline(ax, y, **kw)
-    )
+def test_quick_cell_writes_summary_table_and_plots(tmp_path, drawn):
     rc = main(
         [
             "--algorithm",
@@ -150,10 +154,7 @@ def test_a_variants_results_do_not_depend_on_the_other_variants_of_the_run() -> 
     assert len(set(alone)) > 1  # a curve that moves, so equal curves mean equal runs
 
 
-def test_curves_draw_the_target_return_of_their_env_and_variant(tmp_path, monkeypatch):
-    drawn: list[float] = []
-    real = Axes.axhline
-    monkeypatch.setattr(Axes, "axhline", lambda ax, y, **kw: drawn.append(y) or real(ax, y, **kw))
+def test_curves_draw_the_target_return_of_their_env_and_variant(tmp_path, drawn):
     curve = {
         "algorithm": "piloting",
         "env": "CartPole-v1",

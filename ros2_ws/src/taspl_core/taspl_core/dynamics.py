@@ -10,6 +10,7 @@ offline-init  as offline, but starting from the original environment's model
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -70,8 +71,9 @@ class Dynamics:
         self.trainer = Trainer(self.fdm, cfg.fdm.lr)
         self.model = self.fdm.predict_all
 
-    def explore(self, seed: int) -> int:
-        """Initial model-learning phase (offline strategies): N_e random steps, then fit f."""
+    def explore(self, seed: int, act: Callable[[np.ndarray], int] | None = None) -> int:
+        """Initial model-learning phase (offline strategies): N_e steps, then fit f. The
+        steps are random (pi_rand) unless `act` is given (fdm_coverage's reference f)."""
         if not self.strategy.startswith("offline"):
             return 0
         env, n = self.env, self.cfg.n_explore
@@ -79,7 +81,7 @@ class Dynamics:
         def random_action(_: np.ndarray) -> int:
             return int(self.rng.integers(env.spec.num_actions))
 
-        for s, a, s2, _ in rollout(env, random_action, n, seed):
+        for s, a, s2, _ in rollout(env, act or random_action, n, seed):
             self.buffer.add(s, a, env.spec.unwrap_next(s, s2))
         for _ in range(self.cfg.fdm_init_updates):
             self.update()

@@ -64,14 +64,8 @@ def fit(env: TaskEnv, play: Play, seed: int) -> Dynamics:
     cfg = env_defaults(env.task.env_id)
     torch.manual_seed(seed)
     dynamics = Dynamics(env, "offline", cfg, np.random.default_rng(seed))
-    if play == "random":
-        dynamics.explore(seed)
-        return dynamics
-    states, actions, nexts, _ = transitions(env, play, cfg.n_explore, seed)
-    for s, a, s2 in zip(states, actions, nexts, strict=True):
-        dynamics.buffer.add(s, a, s2)
-    for _ in range(cfg.fdm_init_updates):
-        dynamics.update()
+    act = None if play == "random" else behaviour(env, play, np.random.default_rng(seed))
+    dynamics.explore(seed, act)
     return dynamics
 
 
