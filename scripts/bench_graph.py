@@ -27,22 +27,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from taspl_core.agent import PilotingAgent, agent_config_from
-from taspl_core.bags import bag_info
-from taspl_core.episodes import EpisodeLog
-from taspl_core.node_params import learner_parameters
-from taspl_core.tasks import make_task
+from taspl_core.bags.bag_io import bag_info
+from taspl_core.graph.node_params import learner_agent
+from taspl_core.method.episodes import EpisodeLog
+from taspl_core.robot.task_registry import make_task
 
 ENV = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "OMP_NUM_THREADS": "1"}
 
 
 def learner_compute() -> list[str]:
     torch.set_num_threads(1)
-    task = make_task("car_balance")
-    p = learner_parameters("car_balance")
-    agent = PilotingAgent(
-        task.spec, p["state_scale"], p["delta_scale"], agent_config_from(p), seed=0, mode="teach"
-    )
+    agent, _ = learner_agent("car_balance", overrides={"explore_steps": 0})
     rng = np.random.default_rng(0)
     to_command, whole = [], []
     for t in range(3000):

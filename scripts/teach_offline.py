@@ -27,9 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from taspl_core.agent import PilotingAgent, agent_config_from
-from taspl_core.node_params import learner_parameters, node_parameters
-from taspl_core.oracle_teacher import SimulatedTeacher
+from taspl_core.algorithms.oracle_teacher import SimulatedTeacher
+from taspl_core.graph.node_params import learner_agent, node_parameters
 from taspl_sim.tasks.env import RobotTaskEnv
 from taspl_sim.tasks.registry import make_task
 from taspl_teleop.nodes.oracle import task_judge
@@ -48,25 +47,15 @@ class OfflineTeaching:
 
     def __init__(self, task: str, seed: int, overrides: dict) -> None:
         self.seed = seed
-        p = learner_parameters(task) | overrides
         teacher = node_parameters("taspl_teleop", "oracle", task)
         self.env = RobotTaskEnv(task, control_period=1.0 / make_task(task).control_rate)
-        self.agent = PilotingAgent(
-            self.env.task_spec,
-            tuple(p["state_scale"]),
-            tuple(p["delta_scale"]),
-            agent_config_from(p),
-            seed=seed,
-            mode="explore" if int(p["explore_steps"]) > 0 else "teach",
-        )
+        self.agent, _ = learner_agent(task, seed=seed, overrides=overrides)
         self.judge = task_judge(task)
         self.e_o = np.asarray(self.judge.e_o, dtype=float)
         band = [teacher["dead_band"] * e for e in self.judge.e_o]
         self.teacher = SimulatedTeacher(
             self.judge.expert, band, teacher["p0"], teacher["beta"], seed
         )
-        self.explore_steps = int(p["explore_steps"])
-        self.explore_fit_updates = int(p["explore_fit_updates"])
         self.episode = 0
         self.teacher(self.env.reset(seed=seed)[0])  # the graph's oracle answers the start-up state
 
@@ -81,19 +70,18 @@ class OfflineTeaching:
         self.episode += 1
         corrections = steps = 0
         while True:
-            if self.agent.mode == "explore" and self.agent.steps >= self.explore_steps > 0:
-                for _ in range(self.explore_fit_updates):
-                    self.agent.fit_dynamics_step()
-                self.agent.set_mode("teach")
             if mode == "expert":
                 o = s[list(self.env.task_spec.observed)]
                 h = np.clip(np.asarray(self.judge.expert(s)) / self.e_o, -1.0, 1.0)
                 action = self.agent.iidm(s, o + h * self.e_o)
             else:
-                decision = self.agent.step(s, self.teacher(s) if mode == "teach" else None)
+                decision = self.agent.act(s, self.teacher(s) if mode == "teach" else None)
                 corrections += decision.corrected
                 action = decision.action
             s, _, terminated, truncated, info = self.env.step(action)
+            if mode != "expert":
+                self.agent.observe(s)
+                self.agent.learn()
             steps += 1
             if terminated or truncated:
                 if mode == "teach":

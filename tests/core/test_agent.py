@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from taspl_core.agent import AgentConfig, PilotingAgent
-from taspl_core.task_spec import TaskSpec
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.settings import AgentConfig
+from taspl_core.method.task_spec import TaskSpec
 
 # A cart on a line: s = [x, v], actions push left / nothing / right.
 SPEC = TaskSpec(
@@ -29,22 +30,41 @@ def physics(s: np.ndarray, a: int) -> np.ndarray:
     return np.array([x + DT * v, v])
 
 
-def new_agent(seed: int = 0, mode: str = "explore") -> PilotingAgent:
-    return PilotingAgent(SPEC, (1.0, 0.5), (0.02, 0.05), AgentConfig(), seed=seed, mode=mode)
+def new_agent(seed: int = 0, mode: str = "teach", explore_steps: int = 0) -> PilotingAgent:
+    cfg = AgentConfig(explore_steps=explore_steps)
+    return PilotingAgent.create(SPEC, (1.0, 0.5), (0.02, 0.05), cfg, seed=seed, mode=mode)
+
+
+def tick(agent: PilotingAgent, s: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
+    """One control tick as a robot runs it: act, the world moves, observe, learn."""
+    s_next = physics(s, agent.act(s, h).action)
+    agent.observe(s_next)
+    agent.learn()
+    return s_next
 
 
 def explore(agent: PilotingAgent, steps: int, seed: int = 0) -> None:
     rng = np.random.default_rng(seed)
     s = rng.uniform(-0.5, 0.5, 2)
     for t in range(steps):
-        s = physics(s, agent.step(s).action)
+        s = tick(agent, s)
         if t % 100 == 99:
             agent.end_episode()
             s = rng.uniform(-0.5, 0.5, 2)
 
 
+def test_explore_phase_fits_f_then_switches_to_the_mode_asked_for() -> None:
+    agent = new_agent(explore_steps=300)
+    assert agent.mode == "explore"
+    explore(agent, 299)
+    assert agent.mode == "explore" and np.isnan(agent.fdm_loss)
+    explore(agent, 1)
+    assert agent.mode == "teach" and agent.explored == 300
+    assert np.isfinite(agent.fdm_loss)
+
+
 def test_explore_learns_dynamics_that_pick_the_right_push() -> None:
-    agent = new_agent()
+    agent = new_agent(explore_steps=500, mode="relearn_dynamics")
     explore(agent, 1500)
     s = np.array([0.0, 0.0])
     for a in range(3):
@@ -59,10 +79,10 @@ def test_explore_learns_dynamics_that_pick_the_right_push() -> None:
 def test_same_seed_same_networks_and_decisions_whatever_torch_global_state() -> None:
     """A graph run is repeatable: the learner's networks depend on its seed alone."""
     torch.manual_seed(123)
-    a = new_agent(seed=3)
+    a = new_agent(seed=3, explore_steps=200)
     torch.manual_seed(456)
     state = torch.get_rng_state()
-    b = new_agent(seed=3)
+    b = new_agent(seed=3, explore_steps=200)
     assert torch.equal(torch.get_rng_state(), state)  # the global generator left as it was
     for pa, pb in zip(
         [*a.policy.parameters(), *a.fdm.parameters()],
@@ -85,7 +105,8 @@ def test_correction_updates_policy_at_once_and_is_counted() -> None:
     agent = new_agent(mode="teach")
     o = np.array([0.2, 0.0])
     before = agent.policy.predict(o).copy()
-    decision = agent.step(o, h=np.array([-1, 0]))
+    decision = agent.act(o, h=np.array([-1, 0]))
+    agent.learn()
     assert decision.corrected
     np.testing.assert_allclose(decision.o_des, o + np.array([-0.05, 0.0]))
     after = agent.policy.predict(o)
@@ -93,10 +114,10 @@ def test_correction_updates_policy_at_once_and_is_counted() -> None:
     assert agent.corrections == 1 and agent.ignored_corrections == 0
 
 
-def test_act_leaves_pi_o_to_learn_and_the_split_tick_is_the_whole_tick() -> None:
-    """The learner sends the command between act() and learn(): pi_o's updates wait,
-    and the run they make is the run of step() to the last bit."""
-    split, whole = new_agent(mode="teach"), new_agent(mode="teach")
+def test_act_leaves_pi_o_to_learn_until_the_command_is_sent() -> None:
+    """The learner sends the command between act() and learn(): pi_o's updates wait, and
+    a tick whose learn() is left to the next act() makes the same run to the last bit."""
+    split, late = new_agent(), new_agent()
     teacher = np.random.default_rng(5)
     s = np.array([0.2, 0.0])
     for t in range(60):
@@ -108,16 +129,19 @@ def test_act_leaves_pi_o_to_learn_and_the_split_tick_is_the_whole_tick() -> None
         )
         assert untouched
         split.learn()
-        assert decision.action == whole.step(s, h).action
+        assert decision.action == late.act(s, h).action
         s = physics(s, decision.action)
+        split.observe(s)
+        late.observe(s)
+    late.learn()
     for a, b in zip(
         [*split.policy.parameters(), *split.fdm.parameters()],
-        [*whole.policy.parameters(), *whole.fdm.parameters()],
+        [*late.policy.parameters(), *late.fdm.parameters()],
         strict=True,
     ):
         assert torch.equal(a, b)
-    assert split.corrections == whole.corrections > 0
-    assert split.policy_loss == whole.policy_loss
+    assert split.corrections == late.corrections > 0
+    assert split.policy_loss == late.policy_loss
 
 
 def test_a_tick_not_learned_from_is_learned_from_before_the_next_act() -> None:
@@ -125,7 +149,8 @@ def test_a_tick_not_learned_from_is_learned_from_before_the_next_act() -> None:
     o = np.array([0.2, 0.0])
     forgetful.act(o, np.array([-1, 0]))
     forgetful.act(o, None)
-    whole.step(o, np.array([-1, 0]))
+    whole.act(o, np.array([-1, 0]))
+    whole.learn()
     whole.act(o, None)
     for a, b in zip(forgetful.policy.parameters(), whole.policy.parameters(), strict=True):
         assert torch.equal(a, b)
@@ -138,7 +163,7 @@ def test_relearn_dynamics_freezes_policy_and_ignores_corrections() -> None:
     fdm_before = [p.detach().clone() for p in agent.fdm.parameters()]
     s = np.array([0.1, 0.0])
     for _ in range(100):
-        s = physics(s, agent.step(s, h=np.array([1, 1])).action)
+        s = tick(agent, s, h=np.array([1, 1]))
     assert agent.corrections == 0 and agent.ignored_corrections == 100
     assert all(
         torch.equal(a, b) for a, b in zip(policy_before, agent.policy.parameters(), strict=True)
@@ -150,7 +175,7 @@ def test_relearn_dynamics_freezes_policy_and_ignores_corrections() -> None:
 
 def test_teaching_a_toy_task_from_corrections() -> None:
     """A teacher that says 'towards the centre, and slow down' teaches pi_o to centre the cart."""
-    agent = new_agent(seed=1)
+    agent = new_agent(seed=1, explore_steps=500, mode="relearn_dynamics")
     explore(agent, 1500)
     agent.set_mode("teach")
     rng = np.random.default_rng(1)
@@ -163,20 +188,20 @@ def test_teaching_a_toy_task_from_corrections() -> None:
     for _ in range(6):
         s = rng.uniform(-0.5, 0.5, 2)
         for _ in range(100):
-            s = physics(s, agent.step(s, teacher(s)).action)
+            s = tick(agent, s, teacher(s))
         agent.end_episode()
     agent.set_mode("execute")
     finals = []
     for _ in range(5):
         s = rng.uniform(-0.5, 0.5, 2)
         for _ in range(150):
-            s = physics(s, agent.step(s).action)
+            s = tick(agent, s)
         finals.append(abs(s[0]))
     assert max(finals) < 0.1, finals
 
 
 def test_checkpoints_round_trip_and_refuse_the_wrong_task(tmp_path: Path) -> None:
-    agent = new_agent()
+    agent = new_agent(explore_steps=200)
     explore(agent, 200)
     agent.save(tmp_path)
     fresh = new_agent(seed=5)
@@ -186,7 +211,7 @@ def test_checkpoints_round_trip_and_refuse_the_wrong_task(tmp_path: Path) -> Non
     np.testing.assert_allclose(fresh.policy.predict(s), agent.policy.predict(s))
 
     other = TaskSpec("other", ("a", "b", "c"), (0,), 3, (0.1,), (1.0, 0.0, 0.0), lambda s: s[1:])
-    wrong = PilotingAgent(other, (1, 1, 1), (1, 1, 1))
+    wrong = PilotingAgent.create(other, (1, 1, 1), (1, 1, 1))
     kept = wrong.fdm
     with pytest.raises(ValueError, match="state_dim is 2, this task needs 3"):
         wrong.load(tmp_path, "dynamics")
@@ -216,10 +241,10 @@ def test_an_angle_crossing_pi_is_stored_as_the_small_step_it_is() -> None:
         null_prior=lambda s: np.asarray(s)[..., 1:],
         angular=(1,),
     )
-    agent = PilotingAgent(spec, (1.0, 1.0), (0.1, 0.1), AgentConfig(), seed=0)
+    agent = PilotingAgent.create(spec, (1.0, 1.0), (0.1, 0.1), AgentConfig(), seed=0)
     s, s_next = np.array([0.0, np.pi - 0.02]), np.array([0.1, -np.pi + 0.02])
-    agent.add_transition(s, 1, s_next)
-    _, _, stored = agent.experience.sample(1, np.random.default_rng(0))
+    agent.dynamics.add(s, 1, s_next)
+    _, _, stored = agent.dynamics.buffer.sample(1, np.random.default_rng(0))
     np.testing.assert_allclose(stored[0], [0.1, np.pi + 0.02])
     np.testing.assert_array_equal(spec.unwrap_next(s, s), s)
     with pytest.raises(ValueError, match="angular"):

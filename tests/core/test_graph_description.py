@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from taspl_core.graph import GraphOptions, describe_graph, params_yaml
+from taspl_core.graph.description import GraphOptions, describe_graph, params_yaml
 
 LAUNCH_FILE = Path(__file__).resolve().parents[2] / "ros2_ws/src/taspl_core/launch/taspl.launch.py"
 
@@ -91,7 +91,7 @@ def test_launch_file_reads_the_same_description() -> None:
     imported = {
         alias.name
         for node in ast.walk(tree)
-        if isinstance(node, ast.ImportFrom) and node.module == "taspl_core.graph"
+        if isinstance(node, ast.ImportFrom) and node.module == "taspl_core.graph.description"
         for alias in node.names
     }
     assert {"GraphOptions", "describe_graph"} <= imported

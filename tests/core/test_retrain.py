@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taspl_core.bags import BagWriter
+from taspl_core.bags.bag_io import BagWriter
+from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.nodes.bag_info import project_typestore
-from taspl_core.retrain import check_topics, extract, retrain
 from tests.core.test_agent import SPEC, new_agent, physics
 
 TYPES = {

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from taspl_core.graph import NodeSpec
-from taspl_core.supervisor import Supervisor
+from taspl_core.graph.description import NodeSpec
+from taspl_core.graph.supervisor import Supervisor
 
 pytestmark = pytest.mark.graph
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from taspl_core.bags import bag_info
+from taspl_core.bags.bag_io import bag_info
 from tests.graph.e2e import (
     EVAL_EPISODES,
     SUCCESSES_NEEDED,

@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosbags.interfaces import QosReliability
 
-from taspl_core.bags import bag_info, read_messages
+from taspl_core.bags.bag_io import bag_info, read_messages
 from taspl_core.nodes.bag_info import project_typestore
 from taspl_msgs.msg import Correction, TaskState
 

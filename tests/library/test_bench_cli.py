@@ -13,8 +13,7 @@ from taspl_core.bench.cli import COLUMNS, main
 from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play, reuse_starts
 from taspl_core.bench.plots import plot_curves
 from taspl_core.bench.runner import RunSpec, Variant, run
-from taspl_core.config import env_defaults
-from taspl_core.gym_tasks import TaskEnv
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 
 
 @pytest.fixture
@@ -130,7 +129,7 @@ def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_pol
         return 0.0
 
     monkeypatch.setattr(piloting, "evaluate", record)
-    quick = {"n_explore": 5, "fdm_init_updates": 1, "teach_steps": 1, "reuse_steps": 1}
+    quick = {"explore_steps": 5, "explore_fit_updates": 1, "teach_steps": 1, "reuse_steps": 1}
     run(RunSpec("piloting", "Pendulum-v1", "offline", 0, (Variant("fn"),), quick))
     episodes = env_defaults("Pendulum-v1").eval_episodes
     assert {tuple(s) for v, s in seen if v == "fn"} == {tuple(reuse_starts("fn", 1, episodes))}
@@ -140,7 +139,7 @@ def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_pol
 def test_a_variants_results_do_not_depend_on_the_other_variants_of_the_run() -> None:
     """Reusing in fn alone or after mph gives the same fn curve, to the last digit: the new
     FDM of each changed environment draws its weights from torch's RNG."""
-    short = {"teach_steps": 100, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 50}
+    short = {"teach_steps": 100, "reuse_steps": 100, "eval_episodes": 1, "explore_fit_updates": 50}
 
     def fn_curve(variants: tuple[str, ...]) -> list[float]:
         spec = RunSpec(

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from taspl_core.algorithms.rollout import dynamics_for
 from taspl_core.bench.fdm_coverage import fit, main, score, transitions
-from taspl_core.config import env_defaults
-from taspl_core.dynamics import Dynamics
-from taspl_core.gym_tasks import TaskEnv
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 
 
 def test_transitions_record_every_step_and_where_episodes_end() -> None:
@@ -24,7 +23,7 @@ def test_transitions_record_every_step_and_where_episodes_end() -> None:
 
 def test_the_true_model_scores_no_error_and_names_every_action() -> None:
     env = TaskEnv("CartPole-v1")
-    true_f = Dynamics(env, "true", env_defaults("CartPole-v1"), np.random.default_rng(0))
+    true_f = dynamics_for(env, "true", env_defaults("CartPole-v1"), np.random.default_rng(0))
     accuracy, error = score(env, true_f, transitions(env, "random", 200, seed=5))
     assert accuracy == 1.0
     assert error < 1e-6

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.envs.box2d import lunar_lander
 
-from taspl_core.gym_tasks import TASKS, TaskEnv, parse_sets, resolve_params
+from taspl_core.envs.gym_tasks import TASKS, TaskEnv, parse_sets, resolve_params
 
 CARTPOLE = {
     "mph": ("masspole", 0.05),

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.iidm import IIDM, ContinuousIIDM, fixed_prior, keep_unobserved, true_model
-from taspl_core.models import ForwardModel
-from taspl_core.task_spec import TaskSpec
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.method.iidm import IIDM, ContinuousIIDM, fixed_prior, keep_unobserved, true_model
+from taspl_core.method.models import ForwardModel
+from taspl_core.method.task_spec import TaskSpec
 
 # A 2-D toy task: o = position, u = "effort"; next state = s + EFFECT[a].
 EFFECT = np.array([[1.0, 0.0], [1.0, 5.0], [0.0, 0.0], [-1.0, 0.0]])

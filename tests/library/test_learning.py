@@ -10,10 +10,9 @@ import pytest
 import torch
 
 from taspl_core.algorithms import piloting, tips
-from taspl_core.config import env_defaults
-from taspl_core.dynamics import Dynamics
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.teachers import make_teacher
+from taspl_core.algorithms.rollout import dynamics_for
+from taspl_core.algorithms.teachers import make_teacher
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 
 ENV = "CartPole-v1"
 SEED = 0
@@ -24,7 +23,7 @@ def _teach(algo, seed: int = SEED):
     torch.manual_seed(seed)
     cfg = env_defaults(ENV, teach_steps=TEACH_STEPS, eval_episodes=2)
     env, rng = TaskEnv(ENV), np.random.default_rng(seed)
-    dyn = Dynamics(env, "offline", cfg, rng)
+    dyn = dynamics_for(env, "offline", cfg, rng)
     teacher = make_teacher(env, TaskEnv(ENV), cfg.teacher, np.random.default_rng(seed + 1))
     policy = algo.new_policy(env, cfg)
     result = algo.run(env, TaskEnv(ENV), policy, dyn, teacher, cfg.teach_steps, cfg, seed)
@@ -33,7 +32,7 @@ def _teach(algo, seed: int = SEED):
 
 def _reuse(algo, cfg, policy, dyn, rng, steps: int):
     changed = TaskEnv(ENV, "fn")
-    new_dyn = Dynamics(changed, "offline", cfg, rng, init_from=dyn.fdm)
+    new_dyn = dynamics_for(changed, "offline", cfg, rng, init_from=dyn.fdm)
     return algo.run(
         changed, TaskEnv(ENV, "fn"), copy.deepcopy(policy), new_dyn, None, steps, cfg, SEED + 1000
     )

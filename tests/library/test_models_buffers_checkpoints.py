@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from taspl_core import checkpoints
-from taspl_core.buffers import experience_buffer
-from taspl_core.models import (
+from taspl_core.method import checkpoints
+from taspl_core.method.buffers import experience_buffer
+from taspl_core.method.models import (
     ForwardModel,
     StateActionPolicy,
     TaskPolicy,

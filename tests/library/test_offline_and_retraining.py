@@ -8,11 +8,10 @@ import pytest
 import torch
 
 from taspl_core.algorithms import ilpo
+from taspl_core.algorithms.demonstrations import collect_state_demos
 from taspl_core.bench.runner import RunSpec, Variant, run
-from taspl_core.config import env_defaults
-from taspl_core.demos import collect_state_demos
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.models import float_tensor
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
+from taspl_core.method.models import float_tensor
 
 
 def _rows(algorithm: str, fdm: str, **overrides: int) -> dict[str, dict]:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from taspl_core.config import TeacherConfig
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.teachers import EXPERTS, make_teacher
+from taspl_core.algorithms.teachers import EXPERTS, make_teacher
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import TeacherConfig
 
 
 @pytest.mark.parametrize(

@@ -8,11 +8,10 @@ import csv
 import numpy as np
 import pytest
 
+from taspl_core.algorithms.teachers import make_teacher
 from taspl_core.bench.cli import main
-from taspl_core.config import env_defaults
-from taspl_core.gym_tasks import TaskEnv, env_names, get_task, resolve_params
-from taspl_core.node_params import node_parameters
-from taspl_core.teachers import make_teacher
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names, get_task, resolve_params
+from taspl_core.graph.node_params import node_parameters
 
 CAR = "taspl/CarBalance-v0"
 PUCK = "taspl/ObjectPulling-v0"
@@ -54,7 +53,7 @@ def test_an_unknown_robot_parameter_or_env_lists_the_valid_ones() -> None:
 def test_the_defaults_are_the_learner_and_oracle_settings() -> None:
     cfg = env_defaults(CAR)
     oracle = node_parameters("taspl_teleop", "oracle", "object_pulling")
-    assert cfg.fdm.layers == (64, 64) and cfg.n_explore == 2000
+    assert cfg.fdm.layers == (64, 64) and cfg.explore_steps == 2000
     assert env_defaults(PUCK).teacher.beta == oracle["beta"]
 
 

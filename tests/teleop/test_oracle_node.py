@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
-from taspl_core.oracle_teacher import SimulatedTeacher
+from taspl_core.algorithms.oracle_teacher import SimulatedTeacher
 from taspl_msgs.msg import Correction, TaskState
 from taspl_sim.tasks import car_balance, object_pulling
 from tests.teleop.helpers import CAR_NAMES, LOCKSTEP, PUCK_NAMES, state, status, wait_status

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from taspl_core.oracle_teacher import BadState, SimulatedTeacher
+from taspl_core.algorithms.oracle_teacher import BadState, SimulatedTeacher
 from taspl_sim.tasks import car_balance, object_pulling
 
 CAR_BAND = (0.0125, 0.0125)  # 0.25 * e_o

@@ -26,12 +26,12 @@ setup(
             "sim = taspl_sim.nodes.sim:main",
             "tracker = taspl_sim.nodes.tracker:main",
         ],
-        # The tasks, for taspl_core's learner and controller (see taspl_core/tasks.py).
+        # The tasks, for taspl_core's learner and controller (see taspl_core/robot/task_registry.py).
         "taspl_core.tasks": [
             "car_balance = taspl_sim.tasks.car_balance:CarBalanceTask",
             "object_pulling = taspl_sim.tasks.object_pulling:ObjectPullingTask",
         ],
-        # The same tasks as Gymnasium envs for taspl_core's bench (see taspl_core/gym_tasks.py).
+        # The same tasks as Gymnasium envs for taspl_core's bench (see taspl_core/envs/gym_tasks.py).
         "taspl_core.bench_tasks": [
             "taspl/CarBalance-v0 = taspl_sim.tasks.bench_tasks:car_balance_task",
             "taspl/ObjectPulling-v0 = taspl_sim.tasks.bench_tasks:object_pulling_task",

@@ -1,5 +1,5 @@
 # learner: settings shared by every task. The defaults of the learning
-# hyper-parameters live in taspl_core.agent.AgentConfig; this file and
+# hyper-parameters live in taspl_core.method.settings.AgentConfig; this file and
 # learner_<task>.yaml hold only what a deployment changes.
 learner:
   ros__parameters:

@@ -8,3 +8,4 @@ learner:
     explore_steps: 2000
     explore_fit_updates: 3000
     fdm_layers: [64, 64]
+    fdm_online_updates: 10  # 1 per step, as in the bench runs of docs/benchmarks.md

@@ -1,7 +1,7 @@
 """ros2 launch taspl_core taspl.launch.py task:=car_balance teacher:=oracle mode:=teach
 
 The same graph as the `bringup` command, from the same description
-(taspl_core.graph): every GraphOptions field is a launch argument. The
+(taspl_core.graph.description): every GraphOptions field is a launch argument. The
 keyboard teacher needs a terminal of its own, so it is not launched here:
 run `ros2 run taspl_teleop keyboard` in another terminal.
 """
@@ -14,8 +14,8 @@ from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from taspl_core.graph import GraphOptions, describe_graph
-from taspl_core.tasks import make_task
+from taspl_core.graph.description import GraphOptions, describe_graph
+from taspl_core.robot.task_registry import make_task
 
 
 def _nodes(context):

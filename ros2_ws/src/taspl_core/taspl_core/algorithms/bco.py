@@ -16,12 +16,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from taspl_core.algorithms.evaluation import Curve, eval_seeds, evaluate
 from taspl_core.algorithms.piloting import Result
-from taspl_core.buffers import experience_buffer
-from taspl_core.config import EnvDefaults
-from taspl_core.evaluation import Curve, eval_seeds, evaluate
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.models import StateActionPolicy, Trainer, action_loss, mlp
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.buffers import experience_buffer
+from taspl_core.method.models import StateActionPolicy, Trainer, action_loss, mlp
 
 
 class InverseDynamics(nn.Module):
@@ -92,12 +92,12 @@ def run(
             bc_trainer.step(action_loss(agent.policy, demo_s[idx], labels[idx]))
 
     s = env.reset(seed=seed)
-    for _ in range(cfg.n_explore):
+    for _ in range(cfg.explore_steps):
         a = int(rng.integers(spec.num_actions))
         s2, _, terminated, truncated = env.step(a)
         buffer.add(s, a, s2)
         s = env.reset() if terminated or truncated else s2
-    improve(cfg.fdm_init_updates, cfg.offline_updates)
+    improve(cfg.explore_fit_updates, cfg.offline_updates)
     seeds = eval_seeds(seed, cfg.eval_episodes)
     curve = Curve()
     curve.add(0, evaluate(eval_env, agent.policy.act, cfg.eval_episodes, seeds), 0.0, 0)
@@ -111,4 +111,4 @@ def run(
             improve(cfg.t_update, cfg.policy_batch_updates)
         if t % cfg.eval_every == 0:
             curve.add(t, evaluate(eval_env, agent.policy.act, cfg.eval_episodes, seeds), 0.0, 0)
-    return Result(curve, steps, 0, cfg.n_explore)
+    return Result(curve, steps, 0, cfg.explore_steps)

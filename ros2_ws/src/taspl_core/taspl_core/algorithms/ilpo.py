@@ -25,12 +25,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from taspl_core.algorithms.evaluation import Curve, eval_seeds, evaluate
 from taspl_core.algorithms.piloting import Result
-from taspl_core.buffers import RingBuffer
-from taspl_core.config import EnvDefaults
-from taspl_core.evaluation import Curve, eval_seeds, evaluate
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.models import Trainer, float_tensor, mlp
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.buffers import RingBuffer
+from taspl_core.method.models import Trainer, float_tensor, mlp
 
 RANDOM_ACTION_FRAC = 0.2
 """Share of random actions while the remapping learns (ILPO's reference code: 0.2)."""

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from taspl_core.algorithms import piloting
-from taspl_core.config import EnvDefaults
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.models import TaskPolicy, Trainer, policy_loss
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.models import TaskPolicy, Trainer, policy_loss
 
 
 def fit_policy(

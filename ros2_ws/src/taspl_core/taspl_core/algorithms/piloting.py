@@ -1,10 +1,12 @@
-"""Interactive TaSPL / PILOTING (thesis Alg. 6, appendix B Alg. 1).
+"""Interactive TaSPL / PILOTING (thesis Alg. 6, appendix B Alg. 1), on a Gymnasium task.
 
-The teacher corrects the observation, o_hat = o + h * e_o; pi_o is updated at
-once on that pair and every T steps on a batch of D; the IIDM turns the desired
-next observation into an action with the current FDM. Without a teacher the
-same loop is the reuse of Alg. 1 lines 3, 11, 13-15, 20: pi_o frozen, only f
-keeps learning.
+The loop drives the one agent (`method.agent.PilotingAgent`) that the robot's
+learner node drives, so this benchmark measures what the robot runs. Per step:
+evaluate (every `eval_every` steps), act (pi_o proposes o_des, the teacher may
+correct it, o_hat = o + h * e_o, and the IIDM picks the action with f), step
+the environment, learn (f from (s, a, s') every T steps, pi_o at once on a
+correction and every T steps on a batch of D). Without a teacher the same loop
+is the reuse of Alg. 1 lines 3, 11, 13-15, 20: pi_o frozen, only f learns.
 """
 
 from __future__ import annotations
@@ -13,14 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taspl_core.buffers import demo_buffer
-from taspl_core.config import EnvDefaults
-from taspl_core.dynamics import Dynamics
-from taspl_core.evaluation import Curve, eval_seeds, evaluate
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.iidm import IIDM
-from taspl_core.models import TaskPolicy, Trainer, policy_loss
-from taspl_core.teachers import StateSpaceTeacher
+from taspl_core.algorithms.evaluation import Curve, eval_seeds, evaluate
+from taspl_core.algorithms.rollout import rollout
+from taspl_core.algorithms.teachers import StateSpaceTeacher
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.agent import PilotingAgent, new_task_policy
+from taspl_core.method.dynamics import Dynamics
+from taspl_core.method.models import TaskPolicy
 
 
 @dataclass
@@ -32,9 +34,20 @@ class Result:
 
 
 def new_policy(env: TaskEnv, cfg: EnvDefaults) -> TaskPolicy:
-    spec = env.spec
-    obs_scale = [env.task.state_scale[i] for i in spec.observed]
-    return TaskPolicy(spec.obs_dim, cfg.policy.layers, obs_scale, spec.e_o)
+    return new_task_policy(env.spec, env.task.state_scale, cfg)
+
+
+def explore(agent: PilotingAgent, env: TaskEnv, seed: int) -> int:
+    """The initial FDM phase of the offline strategies: the agent's own explore mode (random
+    actions into E; after N_e, f fitted and the mode switched) stepped through `env`."""
+    if agent.mode != "explore":
+        return 0
+    n = agent.cfg.explore_steps
+    for _, _, s2, done in rollout(env, lambda s: agent.act(s).action, n, seed):
+        agent.observe(s2)
+        if done:
+            agent.end_episode()
+    return n
 
 
 def run(
@@ -48,44 +61,32 @@ def run(
     seed: int,
 ) -> Result:
     """Teach (with `teacher`) or reuse (without) pi_o for `steps` environment steps."""
-    rng = np.random.default_rng(seed)
-    spec = env.spec
-    observed = np.asarray(spec.observed)
-    e_o = np.asarray(spec.e_o)
-    explore_steps = dynamics.explore(seed)
-    iidm = IIDM(spec, dynamics.model)
-    demos = demo_buffer(spec.obs_dim, cfg.buffer_demo)
-    trainer = Trainer(policy, cfg.policy.lr)
+    mode = "teach" if teacher is not None else "relearn_dynamics"
+    agent = PilotingAgent(env.spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
+    explore_steps = explore(agent, env, seed)
     seeds = eval_seeds(seed, cfg.eval_episodes)
 
-    def act(s: np.ndarray) -> int:
-        return iidm(s, policy.predict(s[observed]))
-
     curve = Curve()
-    curve.add(0, evaluate(eval_env, act, cfg.eval_episodes, seeds), 0.0, 0)
-    corrections = window = 0
+    curve.add(0, evaluate(eval_env, agent.decide, cfg.eval_episodes, seeds), 0.0, 0)
+    window = 0
     s = env.reset(seed=seed)
     for t in range(1, steps + 1):
-        o = s[observed]
-        o_des = policy.predict(o)
+        h = proposal = None
         if teacher is not None:
-            h = teacher(s, iidm(s, o_des))
-            if h.any():
-                o_des = o + h * e_o
-                demos.add(o, o_des)
-                o_b, t_b = demos.sample(cfg.policy.batch - 1, rng)
-                trainer.step(policy_loss(policy, np.vstack([o, o_b]), np.vstack([o_des, t_b])))
-                corrections += 1
-                window += 1
-        a = iidm(s, o_des)
-        s2, _, terminated, truncated = env.step(a)
-        dynamics.observe(s, a, s2)
-        if teacher is not None and t % cfg.t_update == 0 and len(demos):
-            for _ in range(cfg.policy_batch_updates):
-                trainer.step(policy_loss(policy, *demos.sample(cfg.policy.batch, rng)))
-        s = env.reset() if terminated or truncated else s2
+            proposal = agent.propose(s)
+            h = teacher(s, proposal.action)
+        decision = agent.act(s, h, proposal)
+        window += decision.corrected
+        s2, _, terminated, truncated = env.step(decision.action)
+        agent.observe(s2)
+        agent.learn()
+        if terminated or truncated:
+            agent.end_episode()
+            s = env.reset()
+        else:
+            s = s2
         if t % cfg.eval_every == 0:
-            ret = evaluate(eval_env, act, cfg.eval_episodes, seeds)
-            curve.add(t, ret, window / cfg.eval_every, corrections)
+            ret = evaluate(eval_env, agent.decide, cfg.eval_episodes, seeds)
+            curve.add(t, ret, window / cfg.eval_every, agent.corrections)
             window = 0
-    return Result(curve, steps, corrections, explore_steps)
+    return Result(curve, steps, agent.corrections, explore_steps)

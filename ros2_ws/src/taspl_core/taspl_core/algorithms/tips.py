@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from taspl_core.algorithms.evaluation import Curve, eval_seeds, evaluate
 from taspl_core.algorithms.piloting import Result
-from taspl_core.buffers import action_buffer
-from taspl_core.config import EnvDefaults
-from taspl_core.dynamics import Dynamics
-from taspl_core.evaluation import Curve, eval_seeds, evaluate
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.iidm import IIDM
-from taspl_core.models import StateActionPolicy, Trainer, action_loss
-from taspl_core.teachers import StateSpaceTeacher
+from taspl_core.algorithms.rollout import explore
+from taspl_core.algorithms.teachers import StateSpaceTeacher
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.buffers import action_buffer
+from taspl_core.method.dynamics import Dynamics
+from taspl_core.method.iidm import IIDM
+from taspl_core.method.models import StateActionPolicy, Trainer, action_loss
 
 
 def new_policy(env: TaskEnv, cfg: EnvDefaults) -> StateActionPolicy:
@@ -42,7 +43,7 @@ def run(
     spec = env.spec
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
-    explore_steps = dynamics.explore(seed)
+    explore_steps = explore(env, dynamics, seed)
     iidm = IIDM(spec, dynamics.model)
     demos = action_buffer(spec.state_dim, cfg.buffer_demo)
     trainer = Trainer(policy, cfg.policy.lr)

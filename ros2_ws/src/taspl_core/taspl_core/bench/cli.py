@@ -23,10 +23,10 @@ from tqdm import tqdm
 
 from taspl_core.bench import plots, table
 from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant, run
-from taspl_core.dynamics import FDM_STRATEGIES
-from taspl_core.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
+from taspl_core.envs.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
+from taspl_core.method.dynamics import FDM_STRATEGIES
 
-QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "fdm_init_updates": 500}
+QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "explore_fit_updates": 500}
 """--quick: small enough for CI (one CartPole cell takes a few seconds)."""
 
 COLUMNS = [

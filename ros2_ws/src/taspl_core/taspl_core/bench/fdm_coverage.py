@@ -5,7 +5,7 @@
 The offline FDM strategy fits f on N_e random-policy steps before the policy
 acts, so a policy reused in a changed environment acts at step 0 with an f
 that has seen only random play. This fits f exactly so (the bench's
-`Dynamics`, the env's N_e and fdm_init_updates) and, as a reference, on N_e
+`Dynamics`, the env's N_e and explore_fit_updates) and, as a reference, on N_e
 steps of the closed-form expert's play with 20 % random actions (every step,
 the random ones too, since f needs every action's outcome), then scores both
 on held-out play of each kind:
@@ -28,12 +28,11 @@ from typing import Literal, get_args
 import numpy as np
 import torch
 
-from taspl_core.config import env_defaults
-from taspl_core.demos import NoisyExpert
-from taspl_core.dynamics import Dynamics, set_torch_threads
-from taspl_core.gym_tasks import TASKS, TaskEnv
-from taspl_core.iidm import IIDM
-from taspl_core.rollout import rollout
+from taspl_core.algorithms.demonstrations import NoisyExpert
+from taspl_core.algorithms.rollout import dynamics_for, explore, rollout
+from taspl_core.envs.gym_tasks import TASKS, TaskEnv, env_defaults
+from taspl_core.method.dynamics import Dynamics
+from taspl_core.method.iidm import IIDM
 
 Play = Literal["random", "expert"]
 PLAYS: tuple[Play, ...] = get_args(Play)
@@ -63,9 +62,9 @@ def fit(env: TaskEnv, play: Play, seed: int) -> Dynamics:
     noisy expert's."""
     cfg = env_defaults(env.task.env_id)
     torch.manual_seed(seed)
-    dynamics = Dynamics(env, "offline", cfg, np.random.default_rng(seed))
+    dynamics = dynamics_for(env, "offline", cfg, np.random.default_rng(seed))
     act = None if play == "random" else behaviour(env, play, np.random.default_rng(seed))
-    dynamics.explore(seed, act)
+    explore(env, dynamics, seed, act)
     return dynamics
 
 
@@ -89,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="f's fitted per kind of play")
     parser.add_argument("--steps", type=int, default=3000, help="held-out steps of each play")
     args = parser.parse_args(argv)
-    set_torch_threads()
+    torch.set_num_threads(1)
     env = TaskEnv(args.env)
     held_out = {play: transitions(env, play, args.steps, 10_000) for play in PLAYS}
     for play, (_, _, _, ends) in held_out.items():

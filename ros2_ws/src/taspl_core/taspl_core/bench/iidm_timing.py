@@ -15,10 +15,9 @@ import time
 import numpy as np
 import torch
 
-from taspl_core.config import env_defaults
-from taspl_core.dynamics import new_fdm
-from taspl_core.gym_tasks import TASKS, TaskEnv
-from taspl_core.iidm import IIDM
+from taspl_core.envs.gym_tasks import TASKS, TaskEnv, env_defaults
+from taspl_core.method.dynamics import new_fdm
+from taspl_core.method.iidm import IIDM
 
 
 def time_decisions(env_name: str, decisions: int) -> tuple[float, float]:

@@ -23,11 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taspl_core.algorithms.evaluation import eval_seeds
+from taspl_core.algorithms.teachers import pendulum_expert
 from taspl_core.bench.runner import Variant, reuse_seed
-from taspl_core.config import env_defaults
-from taspl_core.evaluation import eval_seeds
-from taspl_core.gym_tasks import ORIGINAL, TaskEnv, get_task
-from taspl_core.teachers import pendulum_expert
+from taspl_core.envs.gym_tasks import ORIGINAL, TaskEnv, env_defaults, get_task
 
 ENV = "Pendulum-v1"
 

@@ -19,12 +19,13 @@ import numpy as np
 import torch
 
 from taspl_core.algorithms import bco, ilpo, modified_tips, offline_taspl, piloting, tips
+from taspl_core.algorithms.demonstrations import collect_state_demos
 from taspl_core.algorithms.piloting import Result
-from taspl_core.config import EnvDefaults, env_defaults
-from taspl_core.demos import collect_state_demos
-from taspl_core.dynamics import Dynamics, check_strategy, set_torch_threads
-from taspl_core.gym_tasks import ORIGINAL, TaskEnv, get_task, resolve_params
-from taspl_core.teachers import make_teacher
+from taspl_core.algorithms.rollout import dynamics_for
+from taspl_core.algorithms.teachers import make_teacher
+from taspl_core.envs.gym_tasks import ORIGINAL, TaskEnv, env_defaults, get_task, resolve_params
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.dynamics import check_strategy
 
 
 def check_algorithm(name: str) -> str:
@@ -116,7 +117,7 @@ class Context:
 
 
 def _teach_interactive(algo, ctx: Context, env: TaskEnv, eval_env: TaskEnv):
-    dynamics = Dynamics(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
+    dynamics = dynamics_for(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
     teacher = make_teacher(
         env, ctx.original, ctx.cfg.teacher, np.random.default_rng(ctx.spec.seed + 1)
     )
@@ -139,7 +140,7 @@ def _reuse_interactive(
 ) -> Result:
     policy, fdm = state
     rng = np.random.default_rng(seed)
-    dynamics = Dynamics(env, ctx.spec.changed_fdm, ctx.cfg, rng, init_from=fdm)
+    dynamics = dynamics_for(env, ctx.spec.changed_fdm, ctx.cfg, rng, init_from=fdm)
     teacher = None
     if with_teacher:
         teacher = make_teacher(env, ctx.original, ctx.cfg.teacher, np.random.default_rng(seed + 1))
@@ -161,7 +162,7 @@ def _demos(ctx: Context, env: TaskEnv):
 
 def _teach_offline_taspl(ctx: Context, env: TaskEnv, eval_env: TaskEnv):
     policy = offline_taspl.fit_policy(env, _demos(ctx, env), ctx.cfg, ctx.rng)
-    dynamics = Dynamics(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
+    dynamics = dynamics_for(env, ctx.spec.fdm, ctx.cfg, ctx.rng)
     result = offline_taspl.run(
         env,
         eval_env,
@@ -263,7 +264,7 @@ def _fdm_label(spec: RunSpec, changed: bool) -> str:
 
 def run(spec: RunSpec) -> RunOutput:
     """Execute one run; returns its summary rows and learning curves."""
-    set_torch_threads()
+    torch.set_num_threads(1)  # workers run many small models side by side: fastest so
     torch.manual_seed(spec.seed)
     algo = ALGORITHMS[spec.algorithm]
     cfg = env_defaults(spec.env, **spec.overrides)

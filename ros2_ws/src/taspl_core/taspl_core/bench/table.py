@@ -6,7 +6,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from taspl_core.gym_tasks import ORIGINAL, get_task
+from taspl_core.envs.gym_tasks import ORIGINAL, get_task
 
 
 def describe(env: str, variant: str) -> str:

@@ -15,7 +15,7 @@ from pathlib import Path
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from rosbags.rosbag2 import ReaderError
 
-from taspl_core.bags import bag_info, make_typestore, recover
+from taspl_core.bags.bag_io import bag_info, make_typestore, recover
 
 
 def project_typestore():

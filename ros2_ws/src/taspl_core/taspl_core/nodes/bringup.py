@@ -19,9 +19,9 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
-from taspl_core.graph import GraphOptions, NodeSpec, describe_graph
-from taspl_core.supervisor import Supervisor, node_command
-from taspl_core.tasks import make_task
+from taspl_core.graph.description import GraphOptions, NodeSpec, describe_graph
+from taspl_core.graph.supervisor import Supervisor, node_command
+from taspl_core.robot.task_registry import make_task
 
 
 def executable_path(spec: NodeSpec) -> Path:

@@ -50,9 +50,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from taspl_core.nodes.runner import spin_node
+from taspl_core.nodes.node_main import spin_node
 from taspl_core.robot import CartesianStepper, StepResult, Workspace
-from taspl_core.tasks import make_task
+from taspl_core.robot.task_registry import make_task
 from taspl_msgs.msg import StepCommand
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,7 +63,7 @@ LATCHED = QoSProfile(
 subscription included); joint states in lockstep (the sim's first state predates us)."""
 
 PARAMETERS = {
-    "task": "task whose workspace and action set apply (an installed taspl_core.tasks plugin)",
+    "task": "task whose workspace and action set apply (an installed taspl_core.robot.task_registry plugin)",
     "lockstep": "read /joint_states reliable + transient-local as the lockstep sim sends them "
     "(false: sensor-data QoS, for real-time sims and real drivers)",
     "variant": "task variant (its workspace can differ, e.g. car_balance pivot_moved)",
@@ -251,7 +251,7 @@ def quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def task_geometry(task: str, variant: str) -> tuple[Workspace, np.ndarray]:
-    """The task's workspace and action set, from its one definition (a taspl_core.tasks plugin)."""
+    """The task's workspace and action set, from its one definition (a taspl_core.robot.task_registry plugin)."""
     t = make_task(task, variant)
     return t.workspace, np.asarray(t.actions, dtype=float)
 

@@ -18,11 +18,17 @@ import sys
 import time
 from pathlib import Path
 
-from taspl_core.demo import Phase, phase_dirs, phases, run_phase
+from taspl_core.graph.demo_story import Phase, phase_dirs, phases, run_phase
+from taspl_core.graph.report import (
+    describe,
+    episode_paths,
+    learning_curve,
+    puck_paths,
+    variant_returns,
+)
 from taspl_core.nodes.bag_info import project_typestore
 from taspl_core.nodes.bringup import executable_path, share_dir
-from taspl_core.report import describe, episode_paths, learning_curve, puck_paths, variant_returns
-from taspl_core.tasks import make_task
+from taspl_core.robot.task_registry import make_task
 
 EVAL = 10
 """Episodes of a reuse phase that are evaluated: its last ones, after f has been relearned."""

@@ -33,8 +33,8 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from taspl_core.bags import BagWriter, make_typestore
-from taspl_core.nodes.runner import spin_node
+from taspl_core.bags.bag_io import BagWriter, make_typestore
+from taspl_core.nodes.node_main import spin_node
 
 CUSTOM_MESSAGE_PACKAGES = ("taspl_msgs",)
 

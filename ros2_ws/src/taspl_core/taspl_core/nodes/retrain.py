@@ -15,20 +15,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from taspl_core.agent import PilotingAgent, agent_config_from
-from taspl_core.node_params import learner_parameters
+from taspl_core.bags.retraining import check_topics, extract, retrain
+from taspl_core.graph.node_params import learner_agent
 from taspl_core.nodes.bag_info import project_typestore
-from taspl_core.retrain import check_topics, extract, retrain
-from taspl_core.tasks import make_task
-
-
-def agent_for(task_name: str, variant: str, seed: int) -> PilotingAgent:
-    task = make_task(task_name, variant)
-    p = learner_parameters(task_name)
-    dims = task.spec.state_dim
-    scale = tuple(p.get("state_scale", [1.0] * dims))
-    delta = tuple(p.get("delta_scale", [1.0] * dims))
-    return PilotingAgent(task.spec, scale, delta, agent_config_from(p), seed=seed)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     try:
-        agent = agent_for(args.task, args.variant, args.seed)
+        agent, _ = learner_agent(args.task, args.variant, args.seed)
         check_topics(args.bags, args.which)
         data = extract(args.bags, agent, project_typestore())
         result = retrain(agent, data, args.which, args.policy_updates, args.fdm_updates)

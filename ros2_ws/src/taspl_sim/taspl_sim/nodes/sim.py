@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, Int32, UInt32
 
-from taspl_core.nodes.runner import spin_node
+from taspl_core.nodes.node_main import spin_node
 from taspl_core.robot import JOINT_NAMES
 from taspl_msgs.msg import TaskState
 from taspl_msgs.srv import ResetEpisode, SetVariant

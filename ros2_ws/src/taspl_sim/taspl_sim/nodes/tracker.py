@@ -17,7 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from std_msgs.msg import Header, UInt32
 
-from taspl_core.nodes.runner import spin_node
+from taspl_core.nodes.node_main import spin_node
 from taspl_msgs.msg import TaskState
 from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, declare, stamp, stamp_ns
 from taspl_sim.tasks.registry import make_task

@@ -8,8 +8,8 @@ from collections.abc import Mapping
 import mujoco
 import numpy as np
 
+from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
-from taspl_core.task_spec import TaskSpec
 
 Poses = Mapping[str, tuple[np.ndarray, np.ndarray]]
 """Tracked body name -> (position (3,), quaternion w, x, y, z (4,)), as mocap gives them."""

@@ -6,10 +6,10 @@ in one process and without DDS. A variant is its geometry
 (taspl_sim.models.scenes), so `--set` reaches every numeric field of it
 (`--set car_mass=0.4`, `--set string_length=0.3`, `--set push=1`).
 
-The networks, their scales, T and the exploration are the learner's
-(config/learner_<task>.yaml of taspl_core, through AgentConfig); f is updated
-as often as the learner updates it (once a step), in the bench's rhythm (every
-T steps). The teacher is the graph's oracle (taspl_core.oracle_teacher, with
+The networks, their scales, T, f's update schedule and the exploration are
+the learner's (config/learner_<task>.yaml of taspl_core, read into the same
+AgentConfig fields the learner node declares), and the loop drives the same
+PilotingAgent the learner does. The teacher is the graph's oracle (taspl_core.algorithms.oracle_teacher, with
 the oracle node's config/oracle_<task>.yaml of taspl_teleop: p0, beta and the
 dead band as a fraction of e_o), for TIPS as for PILOTING; the expert the
 offline algorithms imitate is `taspl_sim.tasks.expert.expert_action`. Targets
@@ -27,11 +27,11 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
-from taspl_core.agent import agent_config_from
-from taspl_core.config import EnvDefaults, TeacherConfig
-from taspl_core.gym_tasks import ORIGINAL, GymTask
-from taspl_core.node_params import learner_parameters, node_parameters
-from taspl_core.oracle_teacher import SimulatedTeacher
+from taspl_core.algorithms.oracle_teacher import SimulatedTeacher
+from taspl_core.envs.gym_tasks import ORIGINAL, GymTask
+from taspl_core.envs.run_config import EnvDefaults, TeacherConfig
+from taspl_core.graph.node_params import learner_parameters, node_parameters
+from taspl_core.method.settings import from_flat
 from taspl_sim.tasks import car_balance, object_pulling
 from taspl_sim.tasks.env import ENV_IDS, RobotTaskEnv
 from taspl_sim.tasks.expert import expert_action
@@ -94,27 +94,16 @@ def _oracle(env, original, cfg: TeacherConfig, rng: np.random.Generator):
 
 
 def _defaults(task: str, p: dict, **run: object) -> EnvDefaults:
-    """The learner's settings `p` for `task`, the oracle node's and the bench's run lengths."""
-    agent = agent_config_from(p)
+    """The learner's settings `p` for `task` (the same AgentConfig fields the node declares),
+    the oracle node's teacher settings and the bench's run lengths."""
     try:
         o = node_parameters("taspl_teleop", "oracle", task)
     except LookupError as err:  # ament's PackageNotFoundError
         raise LookupError(
             "the robot bench tasks teach with the oracle node's settings: build taspl_teleop"
         ) from err
-    return EnvDefaults(
-        n_explore=int(p["explore_steps"]),
-        fdm_init_updates=int(p["explore_fit_updates"]),
-        t_update=agent.t_update,
-        fdm=agent.fdm,
-        policy=agent.policy,
-        policy_batch_updates=agent.policy_batch_updates,
-        fdm_online_updates=agent.fdm_updates_per_step * agent.t_update,
-        buffer_demo=agent.buffer_demo,
-        buffer_experience=agent.buffer_experience,
-        teacher=TeacherConfig(p0=o["p0"], beta=o["beta"], dead_band=o["dead_band"]),
-        **run,
-    )
+    teacher = TeacherConfig(p0=o["p0"], beta=o["beta"], dead_band=o["dead_band"])
+    return from_flat(EnvDefaults(teacher=teacher, **run), p)
 
 
 def _task(task: str, descriptions: dict, **run: object) -> GymTask:

@@ -18,8 +18,8 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
-from taspl_core.task_spec import TaskSpec
 from taspl_sim.models.scenes import CarBalanceGeometry, car_balance_xml
 from taspl_sim.tasks.base import Poses, RobotTask, quat_to_matrix
 

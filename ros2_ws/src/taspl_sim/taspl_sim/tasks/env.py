@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from taspl_core.task_spec import TaskSpec
+from taspl_core.method.task_spec import TaskSpec
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 

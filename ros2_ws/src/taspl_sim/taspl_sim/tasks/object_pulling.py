@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 from scipy.spatial.distance import directed_hausdorff
 
+from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
-from taspl_core.task_spec import TaskSpec
 from taspl_sim.models.scenes import ObjectPullingGeometry, object_pulling_xml
 from taspl_sim.tasks import reference_path
 from taspl_sim.tasks.base import Poses, RobotTask

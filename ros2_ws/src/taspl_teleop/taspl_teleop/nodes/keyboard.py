@@ -20,7 +20,7 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import Int32
 
-from taspl_core.nodes.runner import print_help, wants_help
+from taspl_core.nodes.node_main import print_help, wants_help
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.keys import HeldKeys, KeyDecoder, KeyMap, glfw_key_name
 from taspl_teleop.nodes.common import (

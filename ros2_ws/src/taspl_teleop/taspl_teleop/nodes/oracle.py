@@ -6,8 +6,8 @@ started is missed) and, for each state, publishes one Correction with the same h
 (stamp and frame) on /taspl/correction, source "oracle": all zeros when it
 gives no feedback or cannot judge the state, so a learner in lockstep can
 wait for it. The decision (dead band, p0 * exp(-beta t), seed) is
-`taspl_core.oracle_teacher`; the expert is the task's own
-(the installed taspl_core.tasks plugins: taspl_sim's car_balance and
+`taspl_core.algorithms.oracle_teacher`; the expert is the task's own
+(the installed taspl_core.robot.task_registry plugins: taspl_sim's car_balance and
 object_pulling - the puck's expert knows the task's reference path, as the
 person who drew it on the table does), chosen by the state's dim names, or
 any module:function.
@@ -25,9 +25,9 @@ import numpy as np
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
-from taspl_core.nodes.runner import spin_node
-from taspl_core.oracle_teacher import BadState, Expert, SimulatedTeacher
-from taspl_core.tasks import make_task, task_names
+from taspl_core.algorithms.oracle_teacher import BadState, Expert, SimulatedTeacher
+from taspl_core.nodes.node_main import spin_node
+from taspl_core.robot.task_registry import make_task, task_names
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.nodes.common import (
     CORRECTION_TOPIC,

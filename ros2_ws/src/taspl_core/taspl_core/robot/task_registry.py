@@ -19,8 +19,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
-from taspl_core.task_spec import TaskSpec
 
 GROUP = "taspl_core.tasks"
 

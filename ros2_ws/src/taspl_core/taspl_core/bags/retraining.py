@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from taspl_core.agent import PilotingAgent
-from taspl_core.bags import bag_topics, read_messages
+from taspl_core.bags.bag_io import bag_topics, read_messages
+from taspl_core.method.agent import PilotingAgent
 
 STATE = "/taspl/state"
 STEP = "/taspl/step"
@@ -120,8 +120,8 @@ def retrain(
         if not len(s):
             raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
         for row in zip(s, a, s2, strict=True):
-            agent.add_transition(*row)
+            agent.dynamics.add(*row)
         for _ in tqdm(range(fdm_updates), desc="f", unit="update", disable=not progress):
-            agent.fit_dynamics_step()
+            agent.dynamics.fit(1)
         result |= {"triplets": len(s), "fdm_loss": agent.fdm_loss}
     return result

@@ -3,7 +3,7 @@
 `describe_graph` says which executables run, under which node names, with
 which parameter files and overrides, for a task, teacher, mode and variant.
 Two things read it: the `bringup` command of the pip set-up (through
-`taspl_core.supervisor`) and the launch file installed for ROS 2 Jazzy users
+`taspl_core.graph.supervisor`) and the launch file installed for ROS 2 Jazzy users
 (`launch/taspl.launch.py`), so the two can never disagree.
 """
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from taspl_core.episodes import EpisodeLog
-from taspl_core.graph import GraphOptions, NodeSpec, describe_graph
-from taspl_core.supervisor import Supervisor
+from taspl_core.graph.description import GraphOptions, NodeSpec, describe_graph
+from taspl_core.graph.supervisor import Supervisor
+from taspl_core.method.episodes import EpisodeLog
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -26,8 +26,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.box2d import lunar_lander
 
-from taspl_core.config import EnvDefaults
-from taspl_core.task_spec import TaskSpec
+from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.settings import NetConfig
+from taspl_core.method.task_spec import TaskSpec
 
 ORIGINAL = "original"
 """The variant name of the unmodified environment."""
@@ -68,7 +69,7 @@ class GymTask:
     """(env, original, TeacherConfig, rng) -> the task's own simulated teacher, in place of
     teachers.StateSpaceTeacher (the robot tasks: the graph's oracle)."""
     defaults: EnvDefaults | None = None
-    """The task's EnvDefaults, for tasks not in config.ENV_DEFAULTS."""
+    """The task's EnvDefaults, for tasks not in ENV_DEFAULTS."""
 
 
 def _cartpole_spec() -> TaskSpec:
@@ -318,6 +319,98 @@ def parse_sets(items: list[str] | None) -> dict[str, float]:
         except ValueError as err:
             raise ValueError(f"--set {key}: {value!r} is not a number") from err
     return out
+
+
+_CLASSIC_POLICY = NetConfig((32, 32), 0.005, 64)
+_FDM_32 = NetConfig((32, 32), 0.0025, 32)
+
+ENV_DEFAULTS: dict[str, EnvDefaults] = {
+    # Thesis Table 5-1, with this project's run lengths and Table I's targets.
+    "CartPole-v1": EnvDefaults(
+        explore_steps=500,
+        t_update=10,
+        fdm=NetConfig((16, 16), 0.005, 16),
+        policy=NetConfig((32, 32), 0.005, 32),
+        teach_steps=1000,
+        reuse_steps=500,
+        target_return=500.0,
+        variant_targets={
+            "mph": 497.2,
+            "mpd": 500.0,
+            "mch": 495.8,
+            "mcd": 493.0,
+            "lh": 496.0,
+            "ld": 476.9,
+            "fh": 498.2,
+            "fd": 500.0,
+            "fn": 500.0,
+        },
+    ),
+    "MountainCar-v0": EnvDefaults(
+        explore_steps=1000,
+        t_update=10,
+        fdm=NetConfig((16, 16), 0.0025, 32),
+        policy=_CLASSIC_POLICY,
+        teach_steps=2000,
+        reuse_steps=1500,
+        target_return=-124.26,
+        variant_targets={"fn": -129.31},
+    ),
+    "Pendulum-v1": EnvDefaults(
+        explore_steps=500,
+        t_update=10,
+        fdm=_FDM_32,
+        policy=_CLASSIC_POLICY,
+        teach_steps=3000,
+        reuse_steps=600,
+        target_return=-86.63,
+        variant_targets={
+            "mph": -61.66,
+            "mpd": -121.88,
+            "fh": -149.86,
+            "fd": -74.12,
+            "fn": -85.78,
+        },
+    ),
+    "Acrobot-v1": EnvDefaults(
+        explore_steps=500,
+        t_update=10,
+        fdm=_FDM_32,
+        policy=NetConfig((128, 128), 0.005, 64),
+        teach_steps=1500,
+        reuse_steps=1000,
+        target_return=-100.0,
+    ),
+    "LunarLander-v3": EnvDefaults(
+        explore_steps=5000,
+        t_update=10,
+        fdm=NetConfig((64, 64), 0.0025, 32),
+        policy=NetConfig((128, 128), 0.005, 64),
+        teach_steps=2000,
+        reuse_steps=1000,
+        # With 2 episodes per seed the 10-seed mean swung by about ±80 between evaluation
+        # points, more than the 25 between Table I's targets (docs/benchmarks.md).
+        eval_episodes=10,
+        explore_fit_updates=10_000,  # N_e is 5000 here: 64 passes, as Pendulum's and Acrobot's 1000
+        target_return=-164.9,
+        variant_targets={
+            "mh": -189.31,
+            "md": -179.45,
+            "sh": -168.21,
+            "sd": -169.77,
+            "sn": -164.32,
+        },
+    ),
+}
+
+
+def env_defaults(env: str, **overrides: object) -> EnvDefaults:
+    """The run settings of `env` (Table 5-1 for the classics, a plugin task's own), with
+    keyword overrides (e.g. teach_steps=300)."""
+    defaults = ENV_DEFAULTS.get(env) or get_task(env).defaults
+    if defaults is None:
+        raise ValueError(f"environment {env!r} registers no EnvDefaults")
+    return replace(defaults, **overrides)
 
 
 def _apply_params(env_id: str, unwrapped: gym.Env, params: dict[str, float]) -> None:

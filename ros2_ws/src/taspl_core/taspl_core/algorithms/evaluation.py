@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taspl_core.gym_tasks import TaskEnv
+from taspl_core.envs.gym_tasks import TaskEnv
 
 Act = Callable[[np.ndarray], int]
 

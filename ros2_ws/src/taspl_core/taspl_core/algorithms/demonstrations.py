@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.rollout import rollout
-from taspl_core.teachers import expert_of
+from taspl_core.algorithms.rollout import rollout
+from taspl_core.algorithms.teachers import expert_of
+from taspl_core.envs.gym_tasks import TaskEnv
 
 RANDOM_FRAC = 0.2
 """Share of random actions in the expert's play (the 20 % of Alg. 5)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from taspl_core.models import ForwardModel, StateActionPolicy, TaskPolicy
+from taspl_core.method.models import ForwardModel, StateActionPolicy, TaskPolicy
 
 FORMAT = 1
 Model = TaskPolicy | ForwardModel | StateActionPolicy

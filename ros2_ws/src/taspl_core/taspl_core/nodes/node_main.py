@@ -11,14 +11,29 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from taspl_core.method.settings import flat_settings
+
 DRAIN_SECONDS = 0.3
+
+
+def declare_settings(node: Node, *defaults: object) -> dict[str, Any]:
+    """Declare every field of the settings dataclasses `defaults` as a ROS parameter (its
+    default and its why as the descriptor); returns the values the node was started with."""
+    values = {}
+    for cfg in defaults:
+        for name, default, why in flat_settings(cfg):
+            descriptor = ParameterDescriptor(description=why)
+            values[name] = node.declare_parameter(name, default, descriptor).value
+    return values
 
 
 def wants_help(argv: Sequence[str]) -> bool:

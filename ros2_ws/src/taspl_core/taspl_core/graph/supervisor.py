@@ -1,7 +1,7 @@
 """Run a described graph as processes: start, watch, stop all of it together.
 
 The pip world has no `ros2 launch`; this is its honest stand-in for the
-graphs of `taspl_core.graph`: every node is its own process, a node that dies
+graphs of `taspl_core.graph.description`: every node is its own process, a node that dies
 is reported and takes the graph down with it (a half-running teaching loop
 would silently teach nothing), and Ctrl-C stops the nodes in reverse start
 order with SIGINT so they close bags, save models and restore the terminal.
@@ -20,7 +20,7 @@ from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 
-from taspl_core.graph import NodeSpec, params_yaml
+from taspl_core.graph.description import NodeSpec, params_yaml
 
 STOP_TIMEOUT_S = 15.0
 

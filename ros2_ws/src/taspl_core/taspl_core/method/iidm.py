@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from taspl_core.task_spec import NullPrior, TaskSpec, TrueDynamics
+from taspl_core.method.task_spec import NullPrior, TaskSpec, TrueDynamics
 
 AllActionsModel = Callable[[np.ndarray], np.ndarray]
 """s (state_dim,) -> next states under every discrete action (num_actions, state_dim)."""

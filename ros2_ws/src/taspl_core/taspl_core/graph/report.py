@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from taspl_core.bags import read_messages
+from taspl_core.bags.bag_io import read_messages
 
 Rows = list[dict[str, str]]
 

@@ -28,9 +28,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from taspl_core.config import TeacherConfig
-from taspl_core.gym_tasks import TaskEnv
-from taspl_core.task_spec import TaskSpec
+from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.envs.run_config import TeacherConfig
+from taspl_core.method.task_spec import TaskSpec
 
 Expert = Callable[[np.ndarray], int]
 StepModel = Callable[[np.ndarray, int], np.ndarray]

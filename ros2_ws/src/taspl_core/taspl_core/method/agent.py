@@ -1,0 +1,276 @@
+"""The PILOTING agent (thesis Alg. 6, App. B Alg. 1): the one implementation of the method.
+
+The benchmark loop (`algorithms.piloting`), the robot `bench` tasks, the
+learner node, retraining from bags and the offline teaching script all drive
+this class, so a benchmark measures what the robot runs. It is stepped from
+outside, one control tick at a time:
+
+    decision = agent.act(s, h)   # the action for s (h: the teacher's correction, if any)
+    ...send decision.action, wait for the next state s'...
+    agent.observe(s')            # (s, a, s') into E; every T-th transition trains f
+    agent.learn()                # the pi_o updates this tick owes
+
+`act` keeps pi_o's updates out of the path from state to command; a robot
+sends the command before it calls `learn` (a tick not yet learned from is
+learned from at the next `act`). Modes:
+
+  explore           random actions into E; after N_e of them f is fitted and the agent
+                    switches itself to the mode it was made for (the offline strategies)
+  teach             pi_o acts through the IIDM; a correction h gives o_hat = o + h * e_o,
+                    one immediate update of pi_o, and a batch update every T steps
+  execute           pi_o and f act, nothing learns, corrections are ignored
+  relearn_dynamics  pi_o frozen, corrections ignored; only f learns (the reuse of Alg. 1)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from taspl_core.method import checkpoints
+from taspl_core.method.buffers import demo_buffer
+from taspl_core.method.dynamics import Dynamics, new_fdm
+from taspl_core.method.iidm import IIDM
+from taspl_core.method.models import ForwardModel, TaskPolicy, Trainer, policy_loss
+from taspl_core.method.settings import AgentConfig
+from taspl_core.method.task_spec import TaskSpec
+
+MODES = ("explore", "teach", "execute", "relearn_dynamics")
+POLICY_FILE = "policy.pt"
+DYNAMICS_FILE = "dynamics.pt"
+
+
+@dataclass
+class Decision:
+    action: int
+    o_des: np.ndarray
+    corrected: bool = False
+
+
+@contextmanager
+def torch_seeded(seed: int) -> Iterator[None]:
+    """Draw initial weights from `seed` alone, leaving torch's global generator as it was:
+    the same seed gives the same networks in every process (a graph run is repeatable)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        yield
+
+
+def check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
+    return mode
+
+
+def new_task_policy(spec: TaskSpec, state_scale: tuple[float, ...], cfg: AgentConfig) -> TaskPolicy:
+    """A fresh pi_o for `spec` (weights from torch's generator as it stands)."""
+    scale = [state_scale[i] for i in spec.observed]
+    return TaskPolicy(spec.obs_dim, cfg.policy.layers, scale, spec.e_o)
+
+
+class PilotingAgent:
+    def __init__(
+        self,
+        spec: TaskSpec,
+        policy: TaskPolicy,
+        dynamics: Dynamics,
+        cfg: AgentConfig,
+        rng: np.random.Generator,
+        mode: str = "teach",
+    ) -> None:
+        """`mode` is the mode to work in; with a strategy that explores first, the agent
+        explores for N_e steps and then switches to it."""
+        self.spec = spec
+        self.cfg = cfg
+        self.rng = rng
+        self.policy = policy
+        self.policy_trainer = Trainer(policy, cfg.policy.lr)
+        self.dynamics = dynamics
+        self.iidm = IIDM(spec, dynamics.model)
+        self.demos = demo_buffer(spec.obs_dim, cfg.buffer_demo)
+        self.observed = np.asarray(spec.observed)
+        self.e_o = np.asarray(spec.e_o)
+        self.after_explore = check_mode(mode)
+        self.mode = "explore" if dynamics.needs_explore else self.after_explore
+        self.steps = self.explored = self.taught = 0
+        self.corrections = self.ignored_corrections = 0
+        self.policy_loss = float("nan")
+        self._prev: tuple[np.ndarray, int] | None = None
+        self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
+        self._owed_batch = False
+
+    @classmethod
+    def create(
+        cls,
+        spec: TaskSpec,
+        state_scale: tuple[float, ...],
+        delta_scale: tuple[float, ...],
+        cfg: AgentConfig | None = None,
+        seed: int = 0,
+        mode: str = "teach",
+    ) -> PilotingAgent:
+        """The agent of a robot: its weights and draws from `seed` alone; f learned online,
+        seeded by N_e random steps first when cfg.explore_steps > 0 (the offline strategy)."""
+        cfg = cfg or AgentConfig()
+        with torch_seeded(seed):
+            policy = new_task_policy(spec, state_scale, cfg)
+        with torch_seeded(seed + 1):
+            fdm = new_fdm(spec, state_scale, delta_scale, cfg)
+        strategy = "offline" if cfg.explore_steps > 0 else "online"
+        dynamics = Dynamics(spec, strategy, cfg, np.random.default_rng(seed), fdm)
+        return cls(spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
+
+    @property
+    def fdm(self) -> ForwardModel | None:
+        return self.dynamics.fdm
+
+    @property
+    def fdm_loss(self) -> float:
+        return self.dynamics.loss
+
+    def set_mode(self, mode: str) -> None:
+        self.learn()
+        self.mode = check_mode(mode)
+        if mode != "explore":
+            self.after_explore = mode
+
+    def reset_dynamics(self) -> None:
+        """Forget f and E: learn the dynamics of a changed world from the start."""
+        self.dynamics.reset()
+        self.iidm = IIDM(self.spec, self.dynamics.model)
+
+    def decide(self, s: np.ndarray) -> int:
+        """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation)."""
+        return self.iidm(s, self.policy.predict(s[self.observed]))
+
+    def propose(self, s: np.ndarray) -> Decision:
+        """What the agent would do in `s`, for a teacher that judges the action before it
+        corrects (TIPS-style oracles); pass it to act() with the correction."""
+        o_des = self.policy.predict(np.asarray(s)[self.observed])
+        return Decision(self.iidm(s, o_des), o_des)
+
+    def act(
+        self, s: np.ndarray, h: np.ndarray | None = None, proposal: Decision | None = None
+    ) -> Decision:
+        """The action for state `s`, with the correction `h` if the teacher gave one."""
+        self.learn()
+        s = np.asarray(s, dtype=np.float64)
+        o = s[self.observed]
+        corrected = False
+        if self.mode == "explore":
+            action, o_des = self.dynamics.random_action(s), o.copy()
+        else:
+            if proposal is None:
+                proposal = self.propose(s)
+            action, o_des = proposal.action, proposal.o_des
+            if h is not None and np.any(h):
+                if self.mode == "teach":
+                    o_des = o + np.asarray(h) * self.e_o
+                    action = self.iidm(s, o_des)
+                    self._owed_correction = (o, o_des.copy())
+                    self.corrections += 1
+                    corrected = True
+                else:
+                    self.ignored_corrections += 1
+        self.steps += 1
+        if self.mode == "teach":
+            self.taught += 1
+            self._owed_batch = self.taught % self.cfg.t_update == 0
+        self._prev = (s, action)
+        return Decision(action, o_des, corrected)
+
+    def observe(self, s_next: np.ndarray) -> None:
+        """The state the last action led to: f learns from (s, a, s') as the mode allows."""
+        if self._prev is None:
+            return
+        (s, a), self._prev = self._prev, None
+        if self.mode == "explore":
+            self.dynamics.add(s, a, s_next)
+            self.explored += 1
+            if self.explored >= self.cfg.explore_steps:
+                self.dynamics.finish_explore()
+                self.set_mode(self.after_explore)
+        elif self.mode == "relearn_dynamics" or (
+            self.mode == "teach" and self.cfg.online_fdm_in_teach
+        ):
+            self.dynamics.observe(s, a, np.asarray(s_next, dtype=np.float64))
+
+    def end_episode(self) -> None:
+        """The next state is a reset, not the outcome of the last action."""
+        self._prev = None
+
+    def learn(self) -> None:
+        """The pi_o updates owed by the last act(): the immediate update on its
+        correction, then, every T steps, the batch updates."""
+        if self._owed_correction is not None:
+            o, o_hat = self._owed_correction
+            self._owed_correction = None
+            self.demos.add(o, o_hat)
+            o_b, t_b = self.demos.sample(self.cfg.policy.batch - 1, self.rng)
+            self._fit_policy(np.vstack([o, o_b]), np.vstack([o_hat, t_b]))
+        if self._owed_batch and len(self.demos):
+            for _ in range(self.cfg.policy_batch_updates):
+                self.fit_policy_step()
+        self._owed_batch = False
+
+    def fit_policy_step(self) -> float:
+        """One batch update of pi_o on D (the every-T-steps update of Alg. 6)."""
+        return self._fit_policy(*self.demos.sample(self.cfg.policy.batch, self.rng))
+
+    def _fit_policy(self, o: np.ndarray, o_target: np.ndarray) -> float:
+        self.policy_loss = self.policy_trainer.step(policy_loss(self.policy, o, o_target))
+        return self.policy_loss
+
+    def save(self, directory: Path, which: str = "both") -> list[Path]:
+        """Write policy.pt and/or dynamics.pt, each atomically (write, then rename)."""
+        self.learn()
+        directory = Path(directory)
+        saved = []
+        for _, model, name in self._models(which):
+            final = directory / name
+            tmp = final.with_suffix(".tmp")
+            checkpoints.save(tmp, model, self.spec.name, self.spec.state_names)
+            tmp.replace(final)
+            saved.append(final)
+        return saved
+
+    def load(self, directory: Path, which: str = "both") -> list[Path]:
+        """Load checkpoints checked against this task; on any error keep the current models."""
+        self.learn()
+        directory = Path(directory)
+        expected = {
+            "policy": {"obs_dim": self.spec.obs_dim},
+            "fdm": {"state_dim": self.spec.state_dim, "num_actions": self.spec.num_actions},
+        }
+        models, loaded = {}, []
+        for kind, _, name in self._models(which):
+            path = directory / name
+            model, meta = checkpoints.load(path, kind, **expected[kind])
+            if meta.get("task") and meta["task"] != self.spec.name:
+                raise ValueError(
+                    f"{path}: trained for task {meta['task']!r}, not {self.spec.name!r}"
+                )
+            models[kind] = model
+            loaded.append(path)
+        if "policy" in models:
+            self.policy = models["policy"]
+            self.policy_trainer = Trainer(self.policy, self.cfg.policy.lr)
+        if "fdm" in models:
+            self.dynamics.use(models["fdm"])
+            self.iidm = IIDM(self.spec, self.dynamics.model)
+        return loaded
+
+    def _models(self, which: str) -> list[tuple[str, object, str]]:
+        choices = {
+            "policy": [("policy", self.policy, POLICY_FILE)],
+            "dynamics": [("fdm", self.dynamics.fdm, DYNAMICS_FILE)],
+        }
+        choices["both"] = choices["policy"] + choices["dynamics"]
+        if which not in choices:
+            raise ValueError(f"unknown model {which!r}; valid: {', '.join(choices)}")
+        return choices[which]

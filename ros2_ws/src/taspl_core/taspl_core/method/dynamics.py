@@ -1,0 +1,126 @@
+"""f and its experience buffer E, obtained by one of the FDM strategies of §5-1.
+
+true          the environment's own physics (no learning)
+online        learned from scratch while acting, no initial phase
+offline       learned first from N_e random-policy steps, then kept updating online
+online-init   as online, but starting from the original environment's model
+offline-init  as offline, but starting from the original environment's model
+
+One schedule for every strategy and every caller (bench, the learner node,
+retraining): while the agent acts, each transition goes into E and every T
+transitions f takes `fdm_online_updates` gradient steps (Alg. 1 line 20). The
+thesis's schedule; it also keeps f's learning off T-1 of every T control ticks.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from taspl_core.method.buffers import experience_buffer
+from taspl_core.method.iidm import AllActionsModel
+from taspl_core.method.models import ForwardModel, Trainer, fdm_loss
+from taspl_core.method.settings import AgentConfig
+from taspl_core.method.task_spec import TaskSpec
+
+FDM_STRATEGIES = ("true", "online", "offline", "online-init", "offline-init")
+
+
+def check_strategy(name: str) -> str:
+    if name not in FDM_STRATEGIES:
+        raise ValueError(f"unknown FDM strategy {name!r}; valid: {', '.join(FDM_STRATEGIES)}")
+    return name
+
+
+def new_fdm(
+    spec: TaskSpec, state_scale: tuple[float, ...], delta_scale: tuple[float, ...], cfg: AgentConfig
+) -> ForwardModel:
+    """A fresh f for `spec` (weights from torch's generator as it stands)."""
+    return ForwardModel(spec.state_dim, spec.num_actions, cfg.fdm.layers, state_scale, delta_scale)
+
+
+class Dynamics:
+    """The agent's f (or the true model), its buffer E and its update schedule."""
+
+    def __init__(
+        self,
+        spec: TaskSpec,
+        strategy: str,
+        cfg: AgentConfig,
+        rng: np.random.Generator,
+        fdm: ForwardModel | None = None,
+        true_model: AllActionsModel | None = None,
+    ) -> None:
+        self.spec = spec
+        self.strategy = check_strategy(strategy)
+        self.cfg = cfg
+        self.rng = rng
+        self.loss = float("nan")
+        self.buffer = experience_buffer(spec.state_dim, cfg.buffer_experience)
+        self._seen = 0
+        self.seeded = False
+        if strategy == "true":
+            if true_model is None:
+                raise ValueError("the 'true' FDM strategy needs the environment's own model")
+            self.fdm: ForwardModel | None = None
+            self.model: AllActionsModel = true_model
+            return
+        if fdm is None:
+            raise ValueError(f"the {strategy!r} FDM strategy needs a forward model to train")
+        self._initial = copy.deepcopy(fdm)
+        self._bind(fdm)
+
+    def _bind(self, fdm: ForwardModel) -> None:
+        self.fdm = fdm
+        self.trainer = Trainer(fdm, self.cfg.fdm.lr)
+        self.model = fdm.predict_all
+
+    @property
+    def learns(self) -> bool:
+        return self.fdm is not None
+
+    @property
+    def needs_explore(self) -> bool:
+        """Offline strategies seed f with N_e random steps before acting (once)."""
+        offline = self.strategy.startswith("offline")
+        return offline and self.cfg.explore_steps > 0 and not self.seeded
+
+    def finish_explore(self) -> None:
+        """End of the initial phase: fit f on the N_e samples in E."""
+        self.fit(self.cfg.explore_fit_updates)
+        self.seeded = True
+
+    def random_action(self, _s: np.ndarray | None = None) -> int:
+        """pi_rand, the behaviour of the initial phase."""
+        return int(self.rng.integers(self.spec.num_actions))
+
+    def add(self, s: np.ndarray, a: int, s_next: np.ndarray) -> None:
+        """Store (s, a, s') in E, angles taken the short way round (TaskSpec.unwrap_next)."""
+        self.buffer.add(s, a, self.spec.unwrap_next(s, s_next))
+
+    def observe(self, s: np.ndarray, a: int, s_next: np.ndarray) -> None:
+        """A transition while acting: into E, and every T-th one trains f (the schedule)."""
+        if not self.learns:
+            return
+        self.add(s, a, s_next)
+        self._seen += 1
+        if self._seen % self.cfg.t_update == 0:
+            self.fit(self.cfg.fdm_online_updates)
+
+    def fit(self, updates: int) -> float:
+        """`updates` gradient steps of f on batches of E."""
+        for _ in range(updates):
+            s, a, s2 = self.buffer.sample(self.cfg.fdm.batch, self.rng)
+            self.loss = self.trainer.step(fdm_loss(self.fdm, s, a, s2))
+        return self.loss
+
+    def use(self, fdm: ForwardModel) -> None:
+        """Act and learn with `fdm` from now on (a loaded checkpoint); E is kept."""
+        self._bind(fdm)
+
+    def reset(self) -> None:
+        """Forget what was learned: f back to where this strategy started it, E empty."""
+        self._bind(copy.deepcopy(self._initial))
+        self.buffer = experience_buffer(self.spec.state_dim, self.cfg.buffer_experience)
+        self._seen = 0

@@ -1,0 +1,207 @@
+"""The learner node's logic without ROS: its settings, input checks, stamp pairing, episodes.
+
+The node (nodes/learner.py) is parameters, topics and callbacks; what it
+decides lives here and is tested without DDS: which TaskState and Correction
+are valid for the task, which correction belongs to which state, when an
+episode ends and what is logged and saved then.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from taspl_core.method.agent import MODES, Decision, PilotingAgent, check_mode
+from taspl_core.method.episodes import Episode, EpisodeLog, EpisodeRecord
+from taspl_core.method.settings import setting
+from taspl_core.method.task_spec import TaskSpec
+
+MAX_PENDING_CORRECTIONS = 200
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearnerSettings:
+    """The learner node's own parameters (the learning ones are AgentConfig's)."""
+
+    task: str = setting("car_balance", "the task (a taspl_core.tasks plugin)")
+    variant: str = setting("nominal", "the task variant the robot is in (n(s) may use it)")
+    state_scale: tuple[float, ...] = setting((1.0,), "per state dim: inputs are s / state_scale")
+    delta_scale: tuple[float, ...] = setting((1.0,), "per state dim: f predicts ds / delta_scale")
+    mode: str = setting("teach", f"mode after the explore phase: {', '.join(MODES)}")
+    lockstep: bool = setting(True, "the simulator advances one control period per command")
+    wait_for_teacher: bool = setting(False, "lockstep: wait for the Correction of each state")
+    wait_for_recorder: bool = setting(
+        False, "lockstep: start only once a recorder reads this node's topics (none is lost)"
+    )
+    teacher_timeout: float = setting(0.5, "seconds to wait for that Correction before acting")
+    correction_max_age: float = setting(0.2, "real time: seconds a correction stays fresh")
+    control_rate: float = setting(20.0, "Hz; sets the steps per episode")
+    episode_seconds: float = setting(0.0, "episode length in seconds (0: the task's own)")
+    max_episodes: int = setting(0, "stop the node after this many episodes (0: never)")
+    seed: int = setting(0, "seeds the agent and the simulator resets")
+    checkpoint_dir: str = setting("checkpoints", "folder of policy.pt, dynamics.pt, episodes.csv")
+    load: bool = setting(False, "load the models from checkpoint_dir at start")
+    load_which: str = setting("both", "which models to load: policy, dynamics or both")
+    reset_service: str = setting("/sim/reset", "ResetEpisode service of the simulator ('': none)")
+    reset_dynamics_on_relearn: bool = setting(
+        False, "relearn_dynamics starts f from scratch instead of from the current model"
+    )
+
+
+def per_dim(spec: TaskSpec, name: str, values: Any) -> tuple[float, ...]:
+    """A per-state-dim setting, checked: one positive value per dim of s."""
+    out = tuple(float(v) for v in values)
+    if len(out) != spec.state_dim or not all(v > 0 for v in out):
+        raise ValueError(
+            f"{name} needs {spec.state_dim} positive values for {list(spec.state_names)}, "
+            f"got {list(out)}"
+        )
+    return out
+
+
+def state_error(spec: TaskSpec, s: np.ndarray, names: list[str], observed: list[int]) -> str:
+    """Why a TaskState does not fit the task ('' if it does)."""
+    if s.shape != (spec.state_dim,):
+        return f"TaskState with {s.size} values; {spec.name} has {spec.state_dim}"
+    if not np.all(np.isfinite(s)):
+        return "TaskState with NaN/inf"
+    if names and list(names) != list(spec.state_names):
+        return f"TaskState named {list(names)}; expected {list(spec.state_names)}"
+    if len(observed) and tuple(observed) != spec.observed:
+        return f"TaskState observing {list(observed)}; expected {list(spec.observed)}"
+    return ""
+
+
+def correction_error(spec: TaskSpec, h: np.ndarray, source: str) -> str:
+    """Why a Correction does not fit the task ('' if it does)."""
+    if h.shape != (spec.obs_dim,) or not np.all(np.isin(h, (-1, 0, 1))):
+        return f"Correction h={list(h)} from {source!r}: needs {spec.obs_dim} values in -1, 0, +1"
+    return ""
+
+
+class StampedCorrections:
+    """Lockstep: each correction kept under the stamp of the state it answers (bounded)."""
+
+    def __init__(self, capacity: int = MAX_PENDING_CORRECTIONS) -> None:
+        self.capacity = capacity
+        self._by_stamp: OrderedDict[tuple[int, int], Any] = OrderedDict()
+
+    def add(self, stamp: tuple[int, int], correction: Any) -> None:
+        self._by_stamp[stamp] = correction
+        while len(self._by_stamp) > self.capacity:
+            self._by_stamp.popitem(last=False)
+
+    def __contains__(self, stamp: tuple[int, int]) -> bool:
+        return stamp in self._by_stamp
+
+    def pop(self, stamp: tuple[int, int]) -> Any:
+        return self._by_stamp.pop(stamp, None)
+
+
+class FreshCorrection:
+    """Real time: the newest nonzero correction, used once if no older than `max_age` s."""
+
+    def __init__(self, max_age: float) -> None:
+        self.max_age = max_age
+        self._held: tuple[Any, float] | None = None
+
+    def offer(self, correction: Any, now: float) -> None:
+        self._held = (correction, now)
+
+    def take(self, now: float) -> Any:
+        held, self._held = self._held, None
+        return held[0] if held is not None and now - held[1] <= self.max_age else None
+
+
+class LearnerSession:
+    """Episodes of the agent on a live robot: a tick per state, log and save at each end."""
+
+    def __init__(self, agent: PilotingAgent, task: Any, cfg: LearnerSettings) -> None:
+        self.agent = agent
+        self.task = task
+        self.cfg = cfg
+        self.checkpoint_dir = Path(cfg.checkpoint_dir)
+        self.log = EpisodeLog(self.checkpoint_dir / "episodes.csv")
+        seconds = cfg.episode_seconds or task.episode_seconds
+        self.max_steps = max(1, round(seconds * cfg.control_rate))
+        self.number = 0
+        self.episode: Episode | None = None
+
+    def tick(self, s: np.ndarray, h: np.ndarray | None) -> Decision | None:
+        """The decision for state `s`; None when the episode ends at `s` (call end())."""
+        self.agent.observe(s)
+        if self.episode is None:
+            metric = getattr(self.task, "episode_metric", None)
+            self.episode = Episode(
+                self.number, self.agent.mode, self.max_steps, self.task.reward,
+                self.task.success, metric,
+            )  # fmt: skip
+        if self.episode.observe(s):
+            return None
+        decision = self.agent.act(s, h)
+        self.episode.act(s, decision.corrected)
+        return decision
+
+    def end(self) -> EpisodeRecord:
+        """Close the episode: log it, save the models, count it."""
+        record = self.episode.record()
+        self.log.append(record)
+        self.agent.end_episode()
+        self.agent.save(self.checkpoint_dir)
+        self.episode = None
+        self.number += 1
+        return record
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.cfg.max_episodes) and self.number >= self.cfg.max_episodes
+
+    def set_mode(self, mode: str) -> None:
+        check_mode(mode)
+        if mode == "relearn_dynamics" and self.cfg.reset_dynamics_on_relearn:
+            self.agent.reset_dynamics()
+        self.agent.set_mode(mode)
+
+    def status(self, rejected: int) -> dict[str, Any]:
+        """The fields of LearnerStatus."""
+        ep = self.episode
+        return {
+            "mode": self.agent.mode,
+            "episode": self.number,
+            "step": self.agent.steps,
+            "episode_return": ep.episode_return if ep else 0.0,
+            "feedback_rate": ep.feedback_rate if ep else 0.0,
+            "fdm_loss": self.agent.fdm_loss,
+            "policy_loss": self.agent.policy_loss,
+            "rejected": rejected,
+        }
+
+
+def save_models(agent: PilotingAgent, where: Path, which: str) -> tuple[bool, str]:
+    """The ~/save_models service: (success, message)."""
+    try:
+        paths = agent.save(where, which or "both")
+    except (OSError, ValueError) as exc:
+        return False, f"save failed: {exc}"
+    return True, "saved " + ", ".join(str(x) for x in paths)
+
+
+def load_models(agent: PilotingAgent, where: Path, which: str) -> tuple[bool, str]:
+    """The ~/load_models service: (success, message); on failure the models are kept."""
+    try:
+        paths = agent.load(where, which or "both")
+    except Exception as exc:  # a corrupt file raises whatever torch raises
+        return False, f"load failed, current models kept: {exc}"
+    return True, "loaded " + ", ".join(str(x) for x in paths)
+
+
+def summary(record: EpisodeRecord) -> str:
+    return (
+        f"episode {record.episode} ({record.mode}): return {record.episode_return:.1f}, "
+        f"{record.steps} steps, feedback rate {record.feedback_rate:.3f}"
+        f"{', goal reached' if record.success else ''}"
+    )

@@ -1,0 +1,88 @@
+"""The agent's learning settings: each defined once, with its default and why.
+
+`AgentConfig` is what the one PILOTING agent learns with. The learner node
+declares its ROS parameters from these fields (`flat_settings`, nested
+NetConfigs flattened as `policy_lr`, `fdm_layers`, ...), its YAML files hold
+only what a task changes, and `bench` reads the same fields through its
+per-task `EnvDefaults` (which extends this class with run lengths and targets).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def setting(default: Any, why: str) -> Any:
+    """A dataclass field with its default and the one line that says why."""
+    if isinstance(default, list | dict | set) or is_dataclass(default):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata={"why": why})
+    return field(default=default, metadata={"why": why})
+
+
+@dataclass(frozen=True)
+class NetConfig:
+    """One MLP and how it is trained (thesis Table 5-1: layer sizes, learning rate, batch)."""
+
+    layers: tuple[int, ...] = setting((32, 32), "hidden layer sizes")
+    lr: float = setting(0.005, "Adam learning rate")
+    batch: int = setting(32, "samples per gradient step")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AgentConfig:
+    """How the PILOTING agent learns pi_o and f (thesis App. B Alg. 1, Table 5-1)."""
+
+    policy: NetConfig = setting(NetConfig((32, 32), 0.005, 32), "pi_o: o -> o_des")
+    fdm: NetConfig = setting(NetConfig((32, 32), 0.0025, 32), "f: (s, a) -> s'")
+    t_update: int = setting(10, "T: steps between the batch updates of pi_o and of f")
+    policy_batch_updates: int = setting(5, "pi_o gradient steps on D every T steps")
+    fdm_online_updates: int = setting(
+        3, "f gradient steps on E every T steps while acting (Alg. 1 line 20)"
+    )
+    online_fdm_in_teach: bool = setting(True, "f keeps learning from what happens while taught")
+    explore_steps: int = setting(500, "N_e: random-policy steps that seed f (offline strategies)")
+    explore_fit_updates: int = setting(
+        1000, "f gradient steps on the N_e samples when exploring ends (32-64 passes)"
+    )
+    buffer_demo: int = setting(4000, "capacity of D, the corrected pairs (o, o_hat)")
+    buffer_experience: int = setting(20000, "capacity of E, the transitions (s, a, s')")
+
+
+def flat_settings(cfg: object, prefix: str = "") -> Iterator[tuple[str, Any, str]]:
+    """(name, value, why) of every field, nested dataclasses as `<field>_<subfield>`;
+    tuples as lists, as ROS parameters and YAML hold them."""
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        name = prefix + f.name
+        if is_dataclass(value):
+            for sub, v, why in flat_settings(value, name + "_"):
+                yield sub, v, f"{f.metadata.get('why', '')}: {why}"
+        else:
+            yield (
+                name,
+                list(value) if isinstance(value, tuple) else value,
+                f.metadata.get("why", ""),
+            )
+
+
+def from_flat(cfg: T, params: Mapping[str, Any], prefix: str = "") -> T:
+    """`cfg` with the flat `params` that name its fields; other keys are ignored."""
+    changes = {}
+    for f in fields(cfg):
+        current = getattr(cfg, f.name)
+        name = prefix + f.name
+        if is_dataclass(current):
+            changes[f.name] = from_flat(current, params, name + "_")
+        elif name in params:
+            value = params[name]
+            changes[f.name] = tuple(value) if isinstance(current, tuple) else type(current)(value)
+    return replace(cfg, **changes)
+
+
+def setting_names(cls: type = AgentConfig) -> set[str]:
+    return {name for name, _, _ in flat_settings(cls())}

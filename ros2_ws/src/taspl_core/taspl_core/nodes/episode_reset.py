@@ -1,0 +1,57 @@
+"""Asking the simulator to reset, again if no reply comes: a reply sent before the server
+matched this client's reader is lost (a known DDS start-up race)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rclpy.clock import Clock
+from rclpy.node import Node
+
+from taspl_msgs.srv import ResetEpisode
+
+RETRY_S = 3.0
+
+
+class ResetRequester:
+    """One ResetEpisode call at a time; `on_reply(response)` gets the first reply to it."""
+
+    def __init__(self, node: Node, service: str, clock: Clock, on_reply: Callable) -> None:
+        self.node, self.clock, self.on_reply = node, clock, on_reply
+        self.client = node.create_client(ResetEpisode, service)
+        self._future = self._retry = None
+        self._seed = 0
+
+    def request(self, seed: int) -> None:
+        """Reset with `seed`; SystemExit(1) if no such service appears within 10 s."""
+        if not self.client.wait_for_service(timeout_sec=10.0):
+            self.node.get_logger().error(f"no reset service {self.client.srv_name}; stopping")
+            raise SystemExit(1)
+        self._seed = seed
+        self._send()
+
+    def _send(self) -> None:
+        self._cancel_retry()
+        self._future = self.client.call_async(ResetEpisode.Request(seed=self._seed))
+        self._future.add_done_callback(self._done)
+        self._retry = self.node.create_timer(RETRY_S, self._late, clock=self.clock)
+
+    def _late(self) -> None:
+        if self._future is not None and not self._future.done():
+            self.client.remove_pending_request(self._future)
+            self.node.get_logger().warning(f"no reply from {self.client.srv_name}; asking again")
+            self._send()
+        else:
+            self._cancel_retry()
+
+    def _cancel_retry(self) -> None:
+        if self._retry is not None:
+            self.node.destroy_timer(self._retry)
+            self._retry = None
+
+    def _done(self, future) -> None:
+        if future is not self._future or future.cancelled():
+            return
+        self._cancel_retry()
+        self._future = None
+        self.on_reply(future.result())
