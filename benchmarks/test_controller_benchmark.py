@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from taspl_core.nodes.cartesian_controller import StepGate
 from taspl_core.robot import CartesianStepper
+from taspl_core.robot.step_gate import StepGate
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 

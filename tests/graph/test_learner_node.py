@@ -6,6 +6,7 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
@@ -13,6 +14,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
+from taspl_core.graph.node_params import learner_agent
+from taspl_core.method.learner_session import LearnerSession, LearnerSettings
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, SetMode
 
@@ -156,3 +159,71 @@ def test_services_switch_mode_and_guard_models(graph, learner, tmp_path: Path) -
 
     assert learner.stop() == 0
     assert "saved" in learner.log()
+
+
+def _pinned_ticks() -> list[tuple[tuple[float, ...], tuple[int, int]]]:
+    """40 car states away from the centre (no episode ends) and a correction for each."""
+    rng = np.random.default_rng(7)
+    states = rng.uniform([0.05, -0.2, -0.1, -0.5], [0.3, 0.2, 0.1, 0.5], size=(40, 4))
+    hs = rng.integers(-1, 2, size=(40, 2)) * (rng.random((40, 1)) < 0.5)
+    return [(tuple(map(float, s)), tuple(map(int, h))) for s, h in zip(states, hs, strict=True)]
+
+
+PINNED_ACTIONS = [
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    2,
+    4,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    2,
+    1,
+    4,
+    3,
+    3,
+    3,
+    4,
+    1,
+    4,
+    0,
+    3,
+]
+PINNED_ACTIONS += [0, 4, 3, 4, 4, 1, 2, 3, 3, 0, 4]
+"""The learner's actions on _pinned_ticks() (seed 0, the car YAML): the agent's code pins them."""
+
+
+def test_the_node_drives_the_one_agent_and_its_actions_are_pinned(
+    graph, learner, tmp_path: Path
+) -> None:
+    """The learner node's actions on a fixed car episode are those of the library's agent
+    fed the same ticks in-process, and both are pinned: a change in the agent moves both."""
+    ticks = _pinned_ticks()
+    states = graph.publisher(TaskState, "/taspl/state", LATCHED)
+    corrections = graph.publisher(Correction, "/taspl/correction")
+    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    with graph.subscription(StepCommand, "/taspl/step") as steps:
+        graph.wait_for_subscribers(states)
+        graph.wait_for_subscribers(corrections)
+        for k, (s, h) in enumerate(ticks):
+            corrections.publish(correction(100 + k, h))
+            states.publish(state(100 + k, s=s))
+            graph.wait_until(lambda k=k: len(steps) == k + 1, 10, f"the step of tick {k}")
+    from_node = [int(m.action) for m in steps]
+
+    agent, task = learner_agent("car_balance", overrides={"explore_steps": 0})
+    run = LearnerSession(agent, task, LearnerSettings(checkpoint_dir=str(tmp_path / "inproc")))
+    in_process = [run.tick(np.array(s), np.array(h, dtype=float)).action for s, h in ticks]
+    assert from_node == in_process
+    assert in_process == PINNED_ACTIONS

@@ -8,6 +8,7 @@ import csv
 import numpy as np
 import pytest
 
+from taspl_core.algorithms.evaluation import eval_seeds, evaluate
 from taspl_core.algorithms.teachers import make_teacher
 from taspl_core.bench.cli import main
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names, get_task, resolve_params
@@ -89,3 +90,34 @@ def test_bench_teaches_the_car_and_reuses_pi_o_in_push_without_corrections(tmp_p
         assert float(rows[key]["final_return"]) >= target, rows[key]
     assert int(rows["tips", "push"]["reuse_corrections"]) > 0
     assert (tmp_path / "curves_taspl_CarBalance-v0_push.png").stat().st_size > 1000
+
+
+def test_a_puck_never_moved_fails_both_puck_targets_and_the_expert_meets_them() -> None:
+    """The puck is judged by the Hausdorff distance of its path to the reference, and its
+    return counts the path still ahead: standing still earns neither (0.49 m, about -477)."""
+    cfg, env = env_defaults(PUCK), TaskEnv(PUCK)
+    assert cfg.metric == "hausdorff"
+    seeds = eval_seeds(0, 2)
+    still = evaluate(env, lambda s: 0, 2, seeds)
+    assert still.metric > 0.4 > cfg.target_metric
+    assert still.ret < 3 * cfg.target_return
+    expert = evaluate(env, get_task(PUCK).make_expert(env), 2, seeds)
+    assert expert.metric <= cfg.target_metric
+    assert expert.ret >= cfg.target_return
+
+
+def test_the_puck_table_reports_hausdorff_beside_the_return(tmp_path) -> None:
+    """A short puck cell: summary.csv and table.md carry the Hausdorff distance, its target
+    and the worst seed."""
+    flags = ["--teach-steps", "40", "--reuse-steps", "0", "--eval-episodes", "1"]
+    rc = main([*("--env", PUCK, "--seeds", "2", "--jobs", "2", "--out", str(tmp_path)), *flags])
+    assert rc == 0
+    with open(tmp_path / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["metric"] for r in rows} == {"hausdorff"}
+    assert all(0.0 < float(r["final_metric"]) < 1.0 for r in rows)
+    assert {float(r["target_metric"]) for r in rows} == {0.12}
+    worst = max(float(r["final_metric"]) for r in rows)
+    table = (tmp_path / "table.md").read_text()
+    assert "piloting: hausdorff (mean ± sd, worst) [target]" in table
+    assert f"({worst:.3f}) [0.12]" in table

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from taspl_core.nodes.cartesian_controller import RejectedStep, StepGate, quaternion
 from taspl_core.robot import CartesianStepper
+from taspl_core.robot.step_gate import RejectedStep, StepGate
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 
@@ -142,15 +142,6 @@ def test_measured_joints_far_from_the_last_command_resync(start_q) -> None:
     assert gate.resyncs == 2
     # within one period's speed limits of the measured joints
     assert np.all(np.abs(result.q - moved) <= gate.stepper.max_delta + 1e-9)
-
-
-def test_quaternion_of_rotations() -> None:
-    assert quaternion(np.eye(3)) == pytest.approx((0.0, 0.0, 0.0, 1.0))
-    down = np.diag([1.0, -1.0, -1.0])  # tool z pointing down: 180 deg about x
-    assert quaternion(down) == pytest.approx((1.0, 0.0, 0.0, 0.0))
-    c, s = np.cos(0.3), np.sin(0.3)
-    about_z = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    assert quaternion(about_z) == pytest.approx((0, 0, np.sin(0.15), np.cos(0.15)))
 
 
 def test_a_clock_that_jumps_back_holds_and_restarts_from_the_arm(start_q) -> None:

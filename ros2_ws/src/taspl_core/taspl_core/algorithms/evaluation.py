@@ -13,9 +13,19 @@ from taspl_core.envs.gym_tasks import TaskEnv
 Act = Callable[[np.ndarray], int]
 
 
-def evaluate(env: TaskEnv, act: Act, episodes: int, seeds: list[int]) -> float:
-    """Mean undiscounted return of `act` over `episodes` episodes started from `seeds`."""
-    total = 0.0
+@dataclass(frozen=True)
+class Score:
+    """One evaluation point: the mean return and, for a task that has one, the mean of its
+    own episode measure (the puck's Hausdorff distance to the reference path, m)."""
+
+    ret: float
+    metric: float = float("nan")
+
+
+def evaluate(env: TaskEnv, act: Act, episodes: int, seeds: list[int]) -> Score:
+    """Mean undiscounted return (and episode metric) of `act` over `episodes` episodes
+    started from `seeds`."""
+    total, metrics = 0.0, []
     for k in range(episodes):
         s = env.reset(seed=seeds[k % len(seeds)])
         done = False
@@ -23,7 +33,8 @@ def evaluate(env: TaskEnv, act: Act, episodes: int, seeds: list[int]) -> float:
             s, r, terminated, truncated = env.step(act(s))
             total += r
             done = terminated or truncated
-    return total / episodes
+        metrics.append(env.episode_metric)
+    return Score(total / episodes, float(np.mean(metrics)))
 
 
 @dataclass
@@ -34,10 +45,12 @@ class Curve:
     returns: list[float] = field(default_factory=list)
     feedback_rate: list[float] = field(default_factory=list)
     corrections: list[int] = field(default_factory=list)
+    metrics: list[float] = field(default_factory=list)
 
-    def add(self, step: int, ret: float, rate: float, corrections: int) -> None:
+    def add(self, step: int, score: Score, rate: float, corrections: int) -> None:
         self.steps.append(step)
-        self.returns.append(ret)
+        self.returns.append(score.ret)
+        self.metrics.append(score.metric)
         self.feedback_rate.append(rate)
         self.corrections.append(corrections)
 
@@ -48,8 +61,18 @@ class Curve:
                 return step
         return None
 
+    def steps_to_metric(self, target: float) -> int | None:
+        """First evaluated step whose episode metric is at or below `target` (None if never)."""
+        for step, metric in zip(self.steps, self.metrics, strict=True):
+            if metric <= target + 1e-9:
+                return step
+        return None
+
     def final(self) -> float:
         return self.returns[-1] if self.returns else float("nan")
+
+    def final_metric(self) -> float:
+        return self.metrics[-1] if self.metrics else float("nan")
 
     def as_dict(self) -> dict[str, list]:
         return {
@@ -57,6 +80,7 @@ class Curve:
             "returns": self.returns,
             "feedback_rate": self.feedback_rate,
             "corrections": self.corrections,
+            **({"metrics": self.metrics} if np.isfinite(self.metrics).any() else {}),
         }
 
 

@@ -45,6 +45,8 @@ COLUMNS = [
     "reuse_corrections",
     "explore_steps",
 ]
+METRIC_COLUMNS = ["metric", "final_metric", "steps_to_metric", "target_metric"]
+"""For the tasks judged by a measure of their own beside the return (the puck's Hausdorff)."""
 
 
 def _split(values: list[str]) -> list[str]:
@@ -145,7 +147,8 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict]) -> None:
     rows, curves = _unique(rows), _unique(curves)
     rows = sorted(rows, key=lambda r: (r["algorithm"], r["env"], r["fdm"], r["variant"], r["seed"]))
     with open(out / "summary.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        measured = any(r.get("metric") for r in rows)
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS + METRIC_COLUMNS * measured)
         writer.writeheader()
         writer.writerows(rows)
     (out / "table.md").write_text(table.render(rows, curves))

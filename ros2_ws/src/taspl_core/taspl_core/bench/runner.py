@@ -84,10 +84,20 @@ class RunOutput:
     curves: list[dict]
 
 
-def _row(spec: RunSpec, variant: str, target: float, result, teach) -> dict:
+def _row(spec: RunSpec, cfg: EnvDefaults, variant: str, result, teach) -> dict:
     reuse = result is not teach
     fdm = _fdm_label(spec, reuse)
+    target = cfg.target(variant) if reuse else cfg.target_return
     steps_to = result.curve.steps_to(target)
+    measured = {}
+    if cfg.metric:  # the task's own measure, lower is better (the puck's Hausdorff, m)
+        reached = result.curve.steps_to_metric(cfg.target_metric)
+        measured = {
+            "metric": cfg.metric,
+            "final_metric": round(result.curve.final_metric(), 4),
+            "steps_to_metric": "" if reached is None else reached,
+            "target_metric": cfg.target_metric,
+        }
     return {
         "algorithm": spec.algorithm,
         "env": spec.env,
@@ -103,6 +113,7 @@ def _row(spec: RunSpec, variant: str, target: float, result, teach) -> dict:
         "reuse_steps": result.steps if reuse else 0,
         "reuse_corrections": result.corrections if reuse else 0,
         "explore_steps": result.explore_steps,
+        **measured,
     }
 
 
@@ -271,14 +282,14 @@ def run(spec: RunSpec) -> RunOutput:
     ctx = Context(spec, cfg, np.random.default_rng(spec.seed), TaskEnv(spec.env))
     state, teach = algo.teach(ctx, TaskEnv(spec.env), TaskEnv(spec.env))
     after_teaching = torch.get_rng_state()
-    rows = [_row(spec, ORIGINAL, cfg.target_return, teach, teach)]
+    rows = [_row(spec, cfg, ORIGINAL, teach, teach)]
     curves = [_curve(spec, ORIGINAL, teach)]
     for variant in spec.variants:
         torch.set_rng_state(after_teaching)  # new models' weights as if it were the only variant
         changed = TaskEnv(spec.env, variant.name, variant.overrides)
         changed_eval = TaskEnv(spec.env, variant.name, variant.overrides)
         result = algo.reuse(ctx, state, changed, changed_eval, reuse_seed(spec.seed, variant))
-        rows.append(_row(spec, variant.label, cfg.target(variant.name), result, teach))
+        rows.append(_row(spec, cfg, variant.name, result, teach) | {"variant": variant.label})
         curves.append(_curve(spec, variant.label, result))
     return RunOutput(rows, curves)
 

@@ -30,6 +30,17 @@ def mean_curve_steps(curves: list[dict], target: float) -> int | None:
     return None
 
 
+def _measure(rs: list[dict]) -> str:
+    """The task's own measure over seeds, lower is better: mean ± sd, the worst seed, target."""
+    values = np.array([float(r["final_metric"]) for r in rs])
+    target = float(rs[0]["target_metric"])
+    at = int((values <= target + 1e-9).sum())
+    return (
+        f"{values.mean():.3f} ± {values.std():.3f} ({values.max():.3f}) [{target:g}] "
+        f"({at}/{len(rs)})"
+    )
+
+
 def render(rows: list[dict], curves: list[dict]) -> str:
     """Markdown: one line per (env, variant, fdm), a column group per algorithm."""
     algorithms = sorted({r["algorithm"] for r in rows}, key=lambda a: (a != "piloting", a))
@@ -39,15 +50,23 @@ def render(rows: list[dict], curves: list[dict]) -> str:
     by_key: dict[tuple, list[dict]] = defaultdict(list)
     for c in curves:
         by_key[(c["env"], c["variant"], c["fdm"], c["algorithm"])].append(c)
+    measures = sorted({r["metric"] for r in rows if r.get("metric")})
     head = ["Environment", "Modification", "FDM"]
     for a in algorithms:
-        head += [f"{a}: return (mean ± sd)", f"{a}: steps to target", f"{a}: corrections"]
+        head += [f"{a}: return (mean ± sd, worst)", f"{a}: steps to target", f"{a}: corrections"]
+        head += [f"{a}: {m} (mean ± sd, worst) [target]" for m in measures]
     lines = [
         "Returns are the last evaluation (no feedback) of each seed; *steps to target* is where "
         "the seed-averaged curve first reaches the Table I return (target, in brackets), counted "
         "after any random-exploration phase, with how many seeds reached it on their own. "
         "Corrections: mean per seed while teaching in the original environment / while reusing "
-        "in the changed one.",
+        "in the changed one."
+        + (
+            f" {', '.join(measures)}: the task's own measure (lower is better) at the last "
+            "evaluation, with how many seeds are at or below its target."
+            if measures
+            else ""
+        ),
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -58,7 +77,7 @@ def render(rows: list[dict], curves: list[dict]) -> str:
         for a in algorithms:
             rs = groups[(env, variant, fdm)].get(a, [])
             if not rs:
-                cells += ["", "", ""]
+                cells += [""] * (3 + len(measures))
                 continue
             finals = np.array([float(r["final_return"]) for r in rs])
             target = float(rs[0]["target_return"])
@@ -68,9 +87,10 @@ def render(rows: list[dict], curves: list[dict]) -> str:
             teach_c = np.mean([int(r["teach_corrections"]) for r in rs])
             reuse_c = np.mean([int(r["reuse_corrections"]) for r in rs])
             cells += [
-                f"{finals.mean():.1f} ± {finals.std():.1f} (n={len(rs)})",
+                f"{finals.mean():.1f} ± {finals.std():.1f} ({finals.min():.1f}, n={len(rs)})",
                 f"{'not reached' if steps is None else steps} [{target:g}] ({reached}/{len(rs)})",
                 f"{teach_c:.0f}" if corr == "teach" else f"{teach_c:.0f} / {reuse_c:.0f}",
             ]
+            cells += [_measure(rs) if rs[0].get("metric") == m else "" for m in measures]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

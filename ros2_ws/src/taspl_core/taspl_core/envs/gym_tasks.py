@@ -461,6 +461,8 @@ class TaskEnv:
             _apply_params(self.task.env_id, self.env.unwrapped, self.params)
             self.spec = self.task.spec
         self.unwrapped = self.env.unwrapped
+        self.episode_metric = float("nan")
+        """The task's own measure of the episode that just ended (robot tasks), else NaN."""
 
     def _context(self) -> contextlib.AbstractContextManager:
         if self.task.env_id == "LunarLander-v3":
@@ -481,7 +483,8 @@ class TaskEnv:
 
     def step(self, a: int) -> tuple[np.ndarray, float, bool, bool]:
         with self._context():
-            obs, reward, terminated, truncated, _ = self.env.step(self.env_action(a))
+            obs, reward, terminated, truncated, info = self.env.step(self.env_action(a))
+        self.episode_metric = float(info.get("episode_metric", np.nan))
         return np.asarray(obs, dtype=np.float64), float(reward), terminated, truncated
 
     def true_dynamics(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:

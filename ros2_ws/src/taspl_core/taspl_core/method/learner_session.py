@@ -83,23 +83,53 @@ def correction_error(spec: TaskSpec, h: np.ndarray, source: str) -> str:
     return ""
 
 
-class StampedCorrections:
-    """Lockstep: each correction kept under the stamp of the state it answers (bounded)."""
+class LockstepPairing:
+    """Lockstep: each state is acted on with the teacher's correction stamped like it,
+    whichever of the two arrives first (corrections kept bounded, the oldest dropped)."""
 
     def __init__(self, capacity: int = MAX_PENDING_CORRECTIONS) -> None:
         self.capacity = capacity
-        self._by_stamp: OrderedDict[tuple[int, int], Any] = OrderedDict()
+        self._corrections: OrderedDict[tuple[int, int], Any] = OrderedDict()
+        self._pending: tuple[tuple[int, int], Any] | None = None
 
-    def add(self, stamp: tuple[int, int], correction: Any) -> None:
-        self._by_stamp[stamp] = correction
-        while len(self._by_stamp) > self.capacity:
-            self._by_stamp.popitem(last=False)
+    def state(self, stamp: tuple[int, int], state: Any) -> tuple[Any, Any] | None:
+        """(state, correction) to act on now, or None: the state waits (the newest only)."""
+        if stamp in self._corrections:
+            self._pending = None
+            return state, self._corrections.pop(stamp)
+        self._pending = (stamp, state)
+        return None
 
-    def __contains__(self, stamp: tuple[int, int]) -> bool:
-        return stamp in self._by_stamp
+    def correction(self, stamp: tuple[int, int], correction: Any) -> tuple[Any, Any] | None:
+        """(state, correction) if the state of this stamp was waiting, else None (kept)."""
+        if self._pending is not None and self._pending[0] == stamp:
+            state, self._pending = self._pending[1], None
+            return state, correction
+        self._corrections[stamp] = correction
+        while len(self._corrections) > self.capacity:
+            self._corrections.popitem(last=False)
+        return None
 
-    def pop(self, stamp: tuple[int, int]) -> Any:
-        return self._by_stamp.pop(stamp, None)
+    def give_up(self) -> Any:
+        """The waiting state, to act on without a correction (the teacher is late)."""
+        pending, self._pending = self._pending, None
+        return None if pending is None else pending[1]
+
+
+def missing_peers(
+    cfg: LearnerSettings, step_readers: int, unread: list[str], teachers: int
+) -> list[str]:
+    """Lockstep start-up: who must still match before the first episode, so that no step
+    is lost (`unread`: the learner's other topics no recorder reads yet)."""
+    missing = []
+    if step_readers < 1 + cfg.wait_for_recorder:
+        who = "the controller and the recorder" if cfg.wait_for_recorder else "the controller"
+        missing.append(f"{who} reading /taspl/step")
+    if cfg.wait_for_recorder:
+        missing += [f"the recorder reading {topic}" for topic in unread]
+    if cfg.wait_for_teacher and teachers == 0:
+        missing.append("a teacher writing /taspl/correction")
+    return missing
 
 
 class FreshCorrection:
@@ -160,11 +190,16 @@ class LearnerSession:
     def finished(self) -> bool:
         return bool(self.cfg.max_episodes) and self.number >= self.cfg.max_episodes
 
-    def set_mode(self, mode: str) -> None:
-        check_mode(mode)
+    def set_mode(self, mode: str) -> tuple[bool, str]:
+        """The ~/set_mode service: (success, message)."""
+        try:
+            check_mode(mode)
+        except ValueError as exc:
+            return False, str(exc)
         if mode == "relearn_dynamics" and self.cfg.reset_dynamics_on_relearn:
             self.agent.reset_dynamics()
         self.agent.set_mode(mode)
+        return True, f"mode {mode}"
 
     def status(self, rejected: int) -> dict[str, Any]:
         """The fields of LearnerStatus."""

@@ -11,6 +11,7 @@ from rclpy.node import Node
 from taspl_msgs.srv import ResetEpisode
 
 RETRY_S = 3.0
+MATCH_POLL_S = 0.05
 
 
 class ResetRequester:
@@ -21,6 +22,24 @@ class ResetRequester:
         self.client = node.create_client(ResetEpisode, service)
         self._future = self._retry = None
         self._seed = 0
+
+    def request_when_matched(self, missing: Callable[[], list[str]], seed: int) -> None:
+        """Reset only once `missing()` names no one: a lockstep step published before its
+        reader matched would be lost and the loop would wait forever (every 5 s a line
+        says who is still missing)."""
+        polls = 0
+
+        def poll() -> None:
+            nonlocal polls
+            if who := missing():
+                polls += 1
+                if polls % round(5.0 / MATCH_POLL_S) == 0:
+                    self.node.get_logger().warning(f"waiting for {' and '.join(who)}")
+                return
+            self.node.destroy_timer(timer)
+            self.request(seed)
+
+        timer = self.node.create_timer(MATCH_POLL_S, poll, clock=self.clock)
 
     def request(self, seed: int) -> None:
         """Reset with `seed`; SystemExit(1) if no such service appears within 10 s."""

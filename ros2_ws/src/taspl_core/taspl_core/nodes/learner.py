@@ -42,7 +42,6 @@ LATCHED = QoSProfile(
 still delivered, or the loop would wait for it forever. (Corrections stay volatile, so
 every teacher can connect; a late one only costs teacher_timeout.)"""
 THROTTLE_S = 2.0
-MATCH_POLL_S = 0.05
 
 
 def _stamp_key(stamp) -> tuple[int, int]:
@@ -72,8 +71,7 @@ class Learner(Node):
         self._pending_timer = None
         self._held: TaskState | None = None
         self._episode_start = (0, 0)
-        self.pending: TaskState | None = None
-        self._stamped = session.StampedCorrections()
+        self._pairing = session.LockstepPairing()
         self._fresh = session.FreshCorrection(cfg.correction_max_age)
 
         state_qos = LATCHED if cfg.lockstep else qos_profile_sensor_data
@@ -85,6 +83,7 @@ class Learner(Node):
         self.applied_pub = self.create_publisher(Correction, "/taspl/correction_applied", RELIABLE)
         self.desired_pub = self.create_publisher(TaskState, "/taspl/desired", RELIABLE)
         self.status_pub = self.create_publisher(LearnerStatus, "/taspl/status", RELIABLE)
+        self._recorded = (self.desired_pub, self.status_pub, self.applied_pub)
         self.create_service(SetMode, "~/set_mode", self._on_set_mode)
         self.create_service(ModelIO, "~/save_models", self._on_save)
         self.create_service(ModelIO, "~/load_models", self._on_load)
@@ -98,47 +97,19 @@ class Learner(Node):
             f"{f' for {self.agent.cfg.explore_steps} steps, then {cfg.mode}' if explore else ''}"
             f", {'lockstep' if cfg.lockstep else 'real time'}"
         )
-        self._start_timer = None
         if cfg.lockstep and self.reset is not None:
             self.resetting = True  # hold the simulator's start-up state: the reset comes first
-            self._waited = 0
-            self._start_timer = self.create_timer(
-                MATCH_POLL_S, self._start_when_matched, clock=self._wall
-            )
+            self.reset.request_when_matched(self._missing, self._reset_seed())
         else:
             self._request_reset()
 
-    def _start_when_matched(self) -> None:
-        """Lockstep with a simulator to reset: start the first episode only once the controller
-        reads /taspl/step (and, when waiting for them, a teacher writes /taspl/correction and
-        the recorder reads every topic of this node). A step published before its reader
-        matched would be lost: the loop would wait forever, or the bag would miss it.
-        (Without a reset service a person starts each episode with ~/next_episode.)"""
-        missing = []
-        step_readers = 1 + self.cfg.wait_for_recorder
-        if self.step_pub.get_subscription_count() < step_readers:
-            who = (
-                "the controller and the recorder"
-                if self.cfg.wait_for_recorder
-                else "the controller"
-            )
-            missing.append(f"{who} reading /taspl/step")
-        if self.cfg.wait_for_recorder:
-            missing += [
-                f"the recorder reading {pub.topic_name}"
-                for pub in (self.desired_pub, self.status_pub, self.applied_pub)
-                if pub.get_subscription_count() == 0
-            ]
-        if self.cfg.wait_for_teacher and self.correction_sub.get_publisher_count() == 0:
-            missing.append("a teacher writing /taspl/correction")
-        if missing:
-            self._waited += 1
-            if self._waited % round(5.0 / MATCH_POLL_S) == 0:
-                self.get_logger().warning(f"waiting for {' and '.join(missing)}")
-            return
-        self.destroy_timer(self._start_timer)
-        self._start_timer = None
-        self._request_reset()
+    def _missing(self) -> list[str]:
+        """Lockstep start-up: who must match before the first episode (the controller
+        reading /taspl/step; with them waited for, a teacher and the recorder)."""
+        unread = [p.topic_name for p in self._recorded if p.get_subscription_count() == 0]
+        readers = self.step_pub.get_subscription_count()
+        teachers = self.correction_sub.get_publisher_count()
+        return session.missing_peers(self.cfg, readers, unread, teachers)
 
     def _reject(self, what: str) -> None:
         self.rejected += 1
@@ -148,12 +119,10 @@ class Learner(Node):
         h = np.asarray(msg.h, dtype=np.int64)
         if error := session.correction_error(self.spec, h, msg.source):
             return self._reject(error)
-        if self.cfg.wait_for_teacher:
-            self._stamped.add(_stamp_key(msg.header.stamp), msg)
-            if self.pending is not None and _stamp_key(self.pending.header.stamp) in self._stamped:
-                self._act_on_pending()
-        elif h.any():
-            self._fresh.offer(msg, self._now())
+        if not self.cfg.wait_for_teacher:
+            return self._fresh.offer(msg, self._now()) if h.any() else None
+        if paired := self._pairing.correction(_stamp_key(msg.header.stamp), msg):
+            self._tick(*paired)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -168,15 +137,13 @@ class Learner(Node):
         if _stamp_key(msg.header.stamp) < self._episode_start:
             return  # from before the reset
         if not self.cfg.wait_for_teacher:
-            return self._tick(msg, s, self._fresh.take(self._now()))
-        self.pending = msg
-        if _stamp_key(msg.header.stamp) in self._stamped:
-            self._act_on_pending()
-        else:
-            self._cancel_pending_timer()
-            self._pending_timer = self.create_timer(
-                self.cfg.teacher_timeout, self._teacher_late, clock=self._wall
-            )
+            return self._tick(msg, self._fresh.take(self._now()))
+        self._cancel_pending_timer()
+        if paired := self._pairing.state(_stamp_key(msg.header.stamp), msg):
+            return self._tick(*paired)
+        self._pending_timer = self.create_timer(
+            self.cfg.teacher_timeout, self._teacher_late, clock=self._wall
+        )
 
     def _cancel_pending_timer(self) -> None:
         if self._pending_timer is not None:
@@ -185,23 +152,17 @@ class Learner(Node):
 
     def _teacher_late(self) -> None:
         self._cancel_pending_timer()
-        if self.pending is not None:
-            msg, self.pending = self.pending, None
+        if (msg := self._pairing.give_up()) is not None:
             self.get_logger().warning(
                 f"no correction within {self.cfg.teacher_timeout}s; acting without feedback",
                 throttle_duration_sec=THROTTLE_S,
             )
-            self._tick(msg, np.asarray(msg.s, dtype=float), None)
+            self._tick(msg, None)
 
-    def _act_on_pending(self) -> None:
+    def _tick(self, msg: TaskState, correction: Correction | None) -> None:
         self._cancel_pending_timer()
-        msg, self.pending = self.pending, None
-        correction = self._stamped.pop(_stamp_key(msg.header.stamp))
-        self._tick(msg, np.asarray(msg.s, dtype=float), correction)
-
-    def _tick(self, msg: TaskState, s: np.ndarray, correction: Correction | None) -> None:
         h = None if correction is None else np.asarray(correction.h, dtype=float)
-        decision = self.session.tick(s, h)
+        decision = self.session.tick(np.asarray(msg.s, dtype=float), h)
         if decision is None:
             return self._end_episode()
         if decision.corrected:
@@ -234,11 +195,14 @@ class Learner(Node):
         self.resetting = True
         self._held = None
         self._cancel_pending_timer()
-        self.pending = None
+        self._pairing.give_up()
         if self.reset is None:
             self.get_logger().info(f"call ~/next_episode to start episode {self.session.number}")
             return
-        self.reset.request(self.cfg.seed * 100_003 + self.session.number)
+        self.reset.request(self._reset_seed())
+
+    def _reset_seed(self) -> int:
+        return self.cfg.seed * 100_003 + self.session.number
 
     def _reset_done(self, response: ResetEpisode.Response) -> None:
         if not response.success:
@@ -261,12 +225,7 @@ class Learner(Node):
         self.status_pub.publish(status)
 
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response):
-        try:
-            self.session.set_mode(request.mode)
-        except ValueError as exc:
-            response.success, response.message = False, str(exc)
-            return response
-        response.success, response.message = True, f"mode {request.mode}"
+        response.success, response.message = self.session.set_mode(request.mode)
         self.get_logger().info(response.message)
         return response
 

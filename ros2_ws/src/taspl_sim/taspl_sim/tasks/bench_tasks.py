@@ -13,10 +13,13 @@ PilotingAgent the learner does. The teacher is the graph's oracle (taspl_core.al
 the oracle node's config/oracle_<task>.yaml of taspl_teleop: p0, beta and the
 dead band as a fraction of e_o), for TIPS as for PILOTING; the expert the
 offline algorithms imitate is `taspl_sim.tasks.expert.expert_action`. Targets
-are this project's, not the thesis's (it gives no returns for the robot
-tasks): car, centred and still within half the 50 s episode (return -125 at
-5 Hz); puck, 5 cm from the reference path on average over the 40 s episode
-(return -40 at 20 Hz).
+are this project's (the thesis gives no returns for the robot tasks). Car:
+centred and still within half the 50 s episode (return -125 at 5 Hz). Puck:
+judged by the thesis's own measure, the Hausdorff distance of its path to the
+reference, at most 0.12 m (the expert through the true model: 0.090 m, 0.074 m
+with the long string; a puck never moved: 0.49 m); its return, minus the
+distance to the path plus the path still ahead per step, has the target -120
+(along the path to the goal within half the 40 s episode; never moved: -477).
 """
 
 from __future__ import annotations
@@ -148,5 +151,7 @@ def object_pulling_task() -> GymTask:
         reuse_steps=1600,
         eval_every=400,
         eval_episodes=2,
-        target_return=-40.0,
+        target_return=-120.0,
+        metric="hausdorff",
+        target_metric=0.12,
     )

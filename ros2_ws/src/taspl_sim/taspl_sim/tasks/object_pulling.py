@@ -4,9 +4,11 @@ State s = [x_p, y_p, d, phi]: the puck on the table and the tool relative to
 it in polar form (horizontal distance d, angle phi); o = [x_p, y_p];
 n(s) = [l, phi] (keep the string taut at its horizontal reach l, do not
 swing round). Actions: a tool step in one of 8 directions of 5 or 15 mm per
-control tick, or none, at a fixed height. Reward per step: minus the puck's
-distance to the reference path; the episode metric is the Hausdorff distance
-between the puck's path and the reference. Variant `long_string`: 0.40 m
+control tick, or none, at a fixed height. Reward per step: minus how far the
+puck is from done, its distance to the reference path plus the length of path
+still ahead of its nearest point (m), so only pulling it along earns a return;
+the episode metric, the thesis's, is the Hausdorff distance between the puck's
+path and the reference. Variant `long_string`: 0.40 m
 instead of 0.25 m, so the same puck path needs a wider tool path.
 """
 
@@ -73,6 +75,10 @@ class _Reference:
         dist = np.linalg.norm(self.points - p, axis=1)
         i = int(np.argmin(dist))
         return i, float(dist[i])
+
+    def remaining(self, i: int) -> float:
+        """Path length (m) from point i to the end."""
+        return float(self.arc[-1] - self.arc[i])
 
     def ahead(self, i: int, distance: float) -> np.ndarray:
         j = int(np.searchsorted(self.arc, self.arc[i] + distance))
@@ -187,7 +193,10 @@ class ObjectPullingTask(RobotTask):
         return self._polar(np.asarray(puck[:2], dtype=float), np.asarray(tool, dtype=float))
 
     def reward(self, s: np.ndarray) -> float:
-        return -REFERENCE.nearest(np.asarray(s[:2]))[1]
+        """Minus (distance to the path + path still ahead), m: a puck left at the start pays
+        about the whole path (0.59 m) every step."""
+        i, off = REFERENCE.nearest(np.asarray(s[:2]))
+        return -(off + REFERENCE.remaining(i))
 
     def success(self, s: np.ndarray) -> bool:
         return bool(np.linalg.norm(np.asarray(s[:2]) - REFERENCE.points[-1]) < GOAL_RADIUS)

@@ -7,7 +7,7 @@ started is missed) and, for each state, publishes one Correction with the same h
 gives no feedback or cannot judge the state, so a learner in lockstep can
 wait for it. The decision (dead band, p0 * exp(-beta t), seed) is
 `taspl_core.algorithms.oracle_teacher`; the expert is the task's own
-(the installed taspl_core.robot.task_registry plugins: taspl_sim's car_balance and
+(the installed taspl_core.tasks plugins: taspl_sim's car_balance and
 object_pulling - the puck's expert knows the task's reference path, as the
 person who drew it on the table does), chosen by the state's dim names, or
 any module:function.
