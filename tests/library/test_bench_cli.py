@@ -9,6 +9,7 @@ import pytest
 from matplotlib.axes import Axes
 
 from taspl_core.algorithms import piloting
+from taspl_core.algorithms.evaluation import Score
 from taspl_core.bench.cli import COLUMNS, main
 from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play, reuse_starts
 from taspl_core.bench.plots import plot_curves
@@ -126,7 +127,7 @@ def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_pol
 
     def record(env, act, episodes, seeds):
         seen.append((env.variant, list(seeds[:episodes])))
-        return 0.0
+        return Score(0.0)
 
     monkeypatch.setattr(piloting, "evaluate", record)
     quick = {"explore_steps": 5, "explore_fit_updates": 1, "teach_steps": 1, "reuse_steps": 1}

@@ -4,6 +4,7 @@ geometry, --set on any numeric geometry field, the graph's oracle as the teacher
 from __future__ import annotations
 
 import csv
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ from taspl_core.algorithms.evaluation import eval_seeds, evaluate
 from taspl_core.algorithms.teachers import make_teacher
 from taspl_core.bench.cli import main
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names, get_task, resolve_params
-from taspl_core.graph.node_params import node_parameters
+from taspl_core.graph.node_params import learner_agent, learner_parameters, node_parameters
+from taspl_core.method.settings import AgentConfig
 
 CAR = "taspl/CarBalance-v0"
 PUCK = "taspl/ObjectPulling-v0"
@@ -121,3 +123,14 @@ def test_the_puck_table_reports_hausdorff_beside_the_return(tmp_path) -> None:
     table = (tmp_path / "table.md").read_text()
     assert "piloting: hausdorff (mean ± sd, worst) [target]" in table
     assert f"({worst:.3f}) [0.12]" in table
+
+
+@pytest.mark.parametrize(("env", "task"), [(CAR, "car_balance"), (PUCK, "object_pulling")])
+def test_bench_learns_with_every_setting_the_learner_uses(env: str, task: str) -> None:
+    """One home: the robot bench task reads the learner's YAML into the same AgentConfig
+    fields the learner node declares, so bench measures what the robot runs."""
+    agent, _ = learner_agent(task)
+    bench = env_defaults(env)
+    for f in fields(AgentConfig):
+        assert getattr(bench, f.name) == getattr(agent.cfg, f.name), f.name
+    assert get_task(env).state_scale == tuple(learner_parameters(task)["state_scale"])

@@ -221,7 +221,8 @@ class CartesianController(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return spin_node(CartesianController, "cartesian_controller", __doc__, args)
+    settings = (ControllerSettings(),)
+    return spin_node(CartesianController, "cartesian_controller", __doc__, args, settings)
 
 
 if __name__ == "__main__":

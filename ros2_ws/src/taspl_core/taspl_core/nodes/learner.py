@@ -252,7 +252,8 @@ class Learner(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return spin_node(Learner, "learner", __doc__, argv)
+    settings = (session.LearnerSettings(), AgentConfig())
+    return spin_node(Learner, "learner", __doc__, argv, settings)
 
 
 if __name__ == "__main__":

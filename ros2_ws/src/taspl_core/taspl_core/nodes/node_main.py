@@ -40,21 +40,33 @@ def wants_help(argv: Sequence[str]) -> bool:
     return any(arg in ("-h", "--help") for arg in remove_ros_args(list(argv))[1:])
 
 
-def print_help(name: str, doc: str) -> None:
+def print_help(name: str, doc: str, settings: Sequence[object] = ()) -> None:
     print(f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]\n")
     print(doc.strip())
-    print(
-        f"\nParameters are ROS parameters; their defaults are in this package's config/{name}.yaml."
-    )
+    if not settings:
+        print(
+            f"\nParameters are ROS parameters; their defaults are in this package's "
+            f"config/{name}.yaml."
+        )
+        return
+    print("\nParameters (ROS parameters; default, then why):")
+    for cfg in settings:
+        for key, default, why in flat_settings(cfg):
+            print(f"  {key} = {default!r}\n      {why}")
 
 
 def spin_node(
-    make_node: Callable[[], Node], name: str, doc: str, argv: Sequence[str] | None = None
+    make_node: Callable[[], Node],
+    name: str,
+    doc: str,
+    argv: Sequence[str] | None = None,
+    settings: Sequence[object] = (),
 ) -> int:
-    """Run `make_node()` until SIGINT/SIGTERM; then drain, call its `close()`, exit 0."""
+    """Run `make_node()` until SIGINT/SIGTERM; then drain, call its `close()`, exit 0.
+    `settings`: the dataclasses the node declares its parameters from, for --help."""
     argv = list(sys.argv if argv is None else argv)
     if wants_help(argv):
-        print_help(name, doc)
+        print_help(name, doc, settings)
         return 0
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = False
