@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from taspl_core.bags.bag_io import bag_info
-from taspl_core.graph.node_params import learner_agent
+from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.method.episodes import EpisodeLog
 from taspl_core.robot.task_registry import make_task
 

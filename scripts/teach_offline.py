@@ -28,7 +28,8 @@ import numpy as np
 import yaml
 
 from taspl_core.algorithms.oracle_teacher import SimulatedTeacher
-from taspl_core.graph.node_params import learner_agent, node_parameters
+from taspl_core.graph.learner_setup import learner_agent
+from taspl_core.graph.node_params import node_parameters
 from taspl_sim.tasks.env import RobotTaskEnv
 from taspl_sim.tasks.registry import make_task
 from taspl_teleop.nodes.oracle import task_judge

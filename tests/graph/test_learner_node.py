@@ -14,7 +14,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from taspl_core.graph.node_params import learner_agent
+from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.method.learner_session import LearnerSession, LearnerSettings
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, SetMode

@@ -13,7 +13,8 @@ from taspl_core.algorithms.evaluation import eval_seeds, evaluate
 from taspl_core.algorithms.teachers import make_teacher
 from taspl_core.bench.cli import main
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names, get_task, resolve_params
-from taspl_core.graph.node_params import learner_agent, learner_parameters, node_parameters
+from taspl_core.graph.learner_setup import learner_agent
+from taspl_core.graph.node_params import learner_parameters, node_parameters
 from taspl_core.method.settings import AgentConfig
 
 CAR = "taspl/CarBalance-v0"

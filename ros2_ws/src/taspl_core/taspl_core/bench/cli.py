@@ -158,7 +158,12 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict]) -> None:
         name = f"{c['algorithm']}_{c['env']}_{c['variant']}_{c['fdm']}_s{c['seed']}.json"
         (cdir / name.replace("/", "_")).write_text(json.dumps(c))
     targets = {(r["env"], r["variant"]): r["target_return"] for r in rows}
-    plots.plot_curves(curves, out, targets)
+    measures = {
+        (r["env"], r["variant"]): (r["metric"], float(r["target_metric"]))
+        for r in rows
+        if r.get("metric")
+    }
+    plots.plot_curves(curves, out, targets, measures)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,13 +14,6 @@ from pathlib import Path
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
-from taspl_core.method.agent import PilotingAgent
-from taspl_core.method.learner_session import LearnerSettings, per_dim
-from taspl_core.method.settings import AgentConfig, from_flat
-from taspl_core.robot.task_registry import RobotTaskDefinition, make_task
-
-SCALES = ("state_scale", "delta_scale")
-
 
 def node_parameters(package: str, node: str, task: str | None = None) -> dict:
     """config/<node>.yaml, then config/<node>_<task>.yaml on top, of `package`."""
@@ -37,19 +30,3 @@ def node_parameters(package: str, node: str, task: str | None = None) -> dict:
 def learner_parameters(task: str) -> dict:
     """The learner's parameters for `task`."""
     return node_parameters("taspl_core", "learner", task)
-
-
-def learner_agent(
-    task_name: str,
-    variant: str = "nominal",
-    seed: int = 0,
-    overrides: dict | None = None,
-    mode: str = "teach",
-) -> tuple[PilotingAgent, RobotTaskDefinition]:
-    """The agent the learner node would build for `task_name` from its YAML (plus
-    `overrides`), and the task: retraining and offline teaching learn as the robot does."""
-    task = make_task(task_name, variant)
-    p = learner_parameters(task_name) | (overrides or {})
-    scales = (per_dim(task.spec, k, p.get(k, LearnerSettings().state_scale)) for k in SCALES)
-    cfg = from_flat(AgentConfig(), p)
-    return PilotingAgent.create(task.spec, *scales, cfg, seed=seed, mode=mode), task

@@ -42,20 +42,17 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.robot import CartesianStepper, StepResult
 from taspl_core.robot.step_gate import ControllerSettings, RejectedStep, StepGate, task_geometry
 from taspl_msgs.msg import StepCommand
 
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+RELIABLE, LATCHED = qos.RELIABLE, qos.LOCKSTEP
 """Joint commands always (a transient-local offer matches every reader, the sim's lockstep
 subscription included); joint states in lockstep (the sim's first state predates us)."""
 
@@ -99,7 +96,7 @@ class CartesianController(Node):
             else None
         )
         self._status_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        joint_qos = LATCHED if p["lockstep"] else qos_profile_sensor_data
+        joint_qos = LATCHED if p["lockstep"] else qos.SENSOR
         self._lockstep = p["lockstep"]
         self.create_subscription(
             JointState,

@@ -17,12 +17,12 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from taspl_core.nodes import qos
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 
 MESSAGE_TYPES = (Correction, TaskState, StepCommand, LearnerStatus)
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+QOS = qos.RELIABLE
 
 
 def topic_for(msg_type: type) -> str:

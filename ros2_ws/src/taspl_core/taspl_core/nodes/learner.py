@@ -22,22 +22,19 @@ from pathlib import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
 
 from taspl_core.method import learner_session as session
 from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.settings import AgentConfig, from_flat
+from taspl_core.nodes import qos
 from taspl_core.nodes.episode_reset import ResetRequester
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.robot.task_registry import make_task
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, ResetEpisode, SetMode
 
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+RELIABLE, LATCHED = qos.RELIABLE, qos.LOCKSTEP
 """Lockstep states: one published before this node's subscription matched the tracker is
 still delivered, or the loop would wait for it forever. (Corrections stay volatile, so
 every teacher can connect; a late one only costs teacher_timeout.)"""
@@ -74,7 +71,7 @@ class Learner(Node):
         self._pairing = session.LockstepPairing()
         self._fresh = session.FreshCorrection(cfg.correction_max_age)
 
-        state_qos = LATCHED if cfg.lockstep else qos_profile_sensor_data
+        state_qos = LATCHED if cfg.lockstep else qos.SENSOR
         self.create_subscription(TaskState, "/taspl/state", self._on_state, state_qos)
         self.correction_sub = self.create_subscription(
             Correction, "/taspl/correction", self._on_correction, RELIABLE

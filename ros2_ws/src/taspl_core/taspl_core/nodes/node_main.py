@@ -20,9 +20,25 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from taspl_core.graph.node_params import node_parameters
 from taspl_core.method.settings import flat_settings
 
 DRAIN_SECONDS = 0.3
+
+
+def declare_yaml_parameters(
+    node: Node, package: str, name: str, descriptions: dict[str, str]
+) -> dict[str, Any]:
+    """Declare every parameter in `descriptions` with its default from the package's
+    config/<name>.yaml (graph.node_params, the one YAML loader); return their values."""
+    defaults = node_parameters(package, name)
+    missing = sorted(set(descriptions) - set(defaults))
+    if missing:
+        raise KeyError(f"config/{name}.yaml of {package} lacks defaults for {missing}")
+    return {
+        key: node.declare_parameter(key, defaults[key], ParameterDescriptor(description=why)).value
+        for key, why in descriptions.items()
+    }
 
 
 def declare_settings(node: Node, *defaults: object) -> dict[str, Any]:

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from taspl_core.bags.retraining import check_topics, extract, retrain
-from taspl_core.graph.node_params import learner_agent
+from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.nodes.bag_info import project_typestore
 
 

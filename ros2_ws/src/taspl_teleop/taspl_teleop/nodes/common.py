@@ -3,62 +3,44 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
-from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.timer import Timer
 
+from taspl_core.graph.node_params import node_parameters
+from taspl_core.nodes import qos
+from taspl_core.nodes.node_main import declare_yaml_parameters
 from taspl_msgs.msg import Correction
 
 STATE_TOPIC = "/taspl/state"
 CORRECTION_TOPIC = "/taspl/correction"
 STATUS_TOPIC = "/diagnostics"
 
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = qos.RELIABLE
 """The human teachers' corrections: reliable."""
-LATCHED = QoSProfile(
-    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+LATCHED = qos.LOCKSTEP
 """The oracle in lockstep, as the sim and tracker send: every sample, late joiners included
 (the first state of an episode may go out before the oracle is up)."""
-SENSOR = qos_profile_sensor_data
+SENSOR = qos.SENSOR
 """Streams where only the newest sample matters (state for a human teacher, joy)."""
 
 
 def load_defaults(package: str, name: str) -> dict[str, Any]:
-    """The `<name>.ros__parameters` block of the package's config/<name>.yaml.
-
-    The YAML is the one place defaults live; `--ros-args -p` or a params file
-    override them as usual. `name` is the executable's default node name, so
-    a remapped node (`-r __node:=...`) still finds its defaults.
-    """
-    path = Path(get_package_share_directory(package)) / "config" / f"{name}.yaml"
-    with path.open() as f:
-        return yaml.safe_load(f)[name]["ros__parameters"]
+    """The `<name>.ros__parameters` block of the package's config/<name>.yaml (`name` is the
+    executable's default node name, so a remapped node still finds its defaults)."""
+    return node_parameters(package, name)
 
 
 def declare_parameters(
     node: Node, package: str, name: str, descriptions: dict[str, str]
 ) -> dict[str, Any]:
     """Declare every parameter in `descriptions` with its YAML default; return their values."""
-    defaults = load_defaults(package, name)
-    missing = sorted(set(descriptions) - set(defaults))
-    if missing:
-        raise KeyError(f"config/{name}.yaml lacks defaults for {missing}")
-    values = {}
-    for name, text in descriptions.items():
-        param = node.declare_parameter(name, defaults[name], ParameterDescriptor(description=text))
-        values[name] = param.value
-    return values
+    return declare_yaml_parameters(node, package, name, descriptions)
 
 
 def wall_timer(node: Node, period_s: float, callback: Callable[[], None]) -> Timer:

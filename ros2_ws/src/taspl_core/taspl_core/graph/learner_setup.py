@@ -1,0 +1,28 @@
+"""The agent the learner node would build, outside the graph: retraining, offline teaching
+and the benchmarks of the graph learn with exactly the learner's settings."""
+
+from __future__ import annotations
+
+from taspl_core.graph.node_params import learner_parameters
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.learner_session import LearnerSettings, per_dim
+from taspl_core.method.settings import AgentConfig, from_flat
+from taspl_core.robot.task_registry import RobotTaskDefinition, make_task
+
+SCALES = ("state_scale", "delta_scale")
+
+
+def learner_agent(
+    task_name: str,
+    variant: str = "nominal",
+    seed: int = 0,
+    overrides: dict | None = None,
+    mode: str = "teach",
+) -> tuple[PilotingAgent, RobotTaskDefinition]:
+    """The agent the learner node would build for `task_name` from its YAML (plus
+    `overrides`), and the task: retraining and offline teaching learn as the robot does."""
+    task = make_task(task_name, variant)
+    p = learner_parameters(task_name) | (overrides or {})
+    scales = (per_dim(task.spec, k, p.get(k, LearnerSettings().state_scale)) for k in SCALES)
+    cfg = from_flat(AgentConfig(), p)
+    return PilotingAgent.create(task.spec, *scales, cfg, seed=seed, mode=mode), task
