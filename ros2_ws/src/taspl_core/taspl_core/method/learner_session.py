@@ -132,6 +132,33 @@ def missing_peers(
     return missing
 
 
+class EpisodeGate:
+    """Which states start or belong to the running episode: none while a reset is under
+    way (the newest one is held: it may have raced ahead of the reset's reply), none
+    stamped before the reset's state."""
+
+    def __init__(self) -> None:
+        self.resetting = False
+        self._held: Any = None
+        self._start = (0, 0)
+
+    def close(self) -> None:
+        """A reset is under way."""
+        self.resetting, self._held = True, None
+
+    def admit(self, stamp: tuple[int, int], state: Any) -> bool:
+        if self.resetting:
+            self._held = state
+            return False
+        return stamp >= self._start
+
+    def open(self, stamp: tuple[int, int]) -> Any:
+        """The episode starts at `stamp`; the held state to act on, if one came."""
+        self.resetting, self._start = False, stamp
+        held, self._held = self._held, None
+        return held
+
+
 class FreshCorrection:
     """Real time: the newest nonzero correction, used once if no older than `max_age` s."""
 

@@ -64,10 +64,8 @@ class Learner(Node):
             self.get_logger().info(f"loaded {', '.join(str(x) for x in loaded)}")
         self.session = session.LearnerSession(self.agent, self.task, cfg)
         self.rejected = 0
-        self.resetting = False
+        self.gate = session.EpisodeGate()
         self._pending_timer = None
-        self._held: TaskState | None = None
-        self._episode_start = (0, 0)
         self._pairing = session.LockstepPairing()
         self._fresh = session.FreshCorrection(cfg.correction_max_age)
 
@@ -95,7 +93,7 @@ class Learner(Node):
             f", {'lockstep' if cfg.lockstep else 'real time'}"
         )
         if cfg.lockstep and self.reset is not None:
-            self.resetting = True  # hold the simulator's start-up state: the reset comes first
+            self.gate.close()  # hold the simulator's start-up state: the reset comes first
             self.reset.request_when_matched(self._missing, self._reset_seed())
         else:
             self._request_reset()
@@ -128,11 +126,8 @@ class Learner(Node):
         s = np.asarray(msg.s, dtype=float)
         if error := session.state_error(self.spec, s, msg.names, msg.observed):
             return self._reject(error)
-        if self.resetting:
-            self._held = msg
+        if not self.gate.admit(_stamp_key(msg.header.stamp), msg):
             return
-        if _stamp_key(msg.header.stamp) < self._episode_start:
-            return  # from before the reset
         if not self.cfg.wait_for_teacher:
             return self._tick(msg, self._fresh.take(self._now()))
         self._cancel_pending_timer()
@@ -189,8 +184,7 @@ class Learner(Node):
 
     def _request_reset(self) -> None:
         """Start the next episode: reset the simulator, or wait for ~/next_episode."""
-        self.resetting = True
-        self._held = None
+        self.gate.close()
         self._cancel_pending_timer()
         self._pairing.give_up()
         if self.reset is None:
@@ -208,11 +202,7 @@ class Learner(Node):
         self._start_after(_stamp_key(response.state.header.stamp))
 
     def _start_after(self, stamp: tuple[int, int]) -> None:
-        """Accept states from `stamp` on; one that raced ahead of the reply is not lost."""
-        self.resetting = False
-        self._episode_start = stamp
-        held, self._held = self._held, None
-        if held is not None:
+        if (held := self.gate.open(stamp)) is not None:
             self._on_state(held)
 
     def _publish_status(self, header) -> None:

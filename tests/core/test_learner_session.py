@@ -1,0 +1,97 @@
+"""The learner node's logic without DDS: input checks, lockstep pairing by stamp, the
+episode gate around resets, fresh corrections, start-up peers and the episode log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from taspl_core.method import learner_session as session
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.settings import AgentConfig
+from taspl_core.method.task_spec import TaskSpec
+
+SPEC = TaskSpec("toy", ("x", "v"), (0,), 3, (0.1,), (1.0, 0.1), lambda s: np.asarray(s)[1:])
+
+
+def test_states_and_corrections_that_do_not_fit_the_task_are_named() -> None:
+    ok = np.array([0.1, 0.0])
+    assert session.state_error(SPEC, ok, ["x", "v"], [0]) == ""
+    assert "3 values" in session.state_error(SPEC, np.zeros(3), [], [])
+    assert "NaN" in session.state_error(SPEC, np.array([np.nan, 0.0]), [], [])
+    assert "named" in session.state_error(SPEC, ok, ["a", "b"], [])
+    assert "observing" in session.state_error(SPEC, ok, [], [1])
+    assert session.correction_error(SPEC, np.array([1]), "keys") == ""
+    assert "from 'keys'" in session.correction_error(SPEC, np.array([2]), "keys")
+    assert "1 values" in session.correction_error(SPEC, np.array([1, 0]), "keys")
+
+
+def test_lockstep_pairs_by_stamp_whichever_comes_first_and_gives_up_on_a_late_teacher() -> None:
+    pair = session.LockstepPairing(capacity=2)
+    assert pair.state((1, 0), "s1") is None  # waits for its correction
+    assert pair.correction((1, 0), "h1") == ("s1", "h1")
+    assert pair.correction((2, 0), "h2") is None  # kept until its state comes
+    assert pair.state((2, 0), "s2") == ("s2", "h2")
+    assert pair.state((3, 0), "s3") is None
+    assert pair.give_up() == "s3" and pair.give_up() is None
+    for k in range(5):  # only the newest corrections are kept
+        pair.correction((10 + k, 0), k)
+    assert pair.state((10, 0), "old") is None
+    assert pair.state((14, 0), "new") == ("new", 4)
+
+
+def test_the_gate_holds_the_newest_state_while_resetting_and_drops_older_stamps() -> None:
+    gate = session.EpisodeGate()
+    gate.close()
+    assert not gate.admit((5, 0), "raced ahead")
+    assert gate.open((5, 0)) == "raced ahead"
+    assert gate.admit((5, 0), "s") and not gate.admit((4, 0), "from before the reset")
+
+
+def test_a_fresh_correction_is_used_once_and_only_while_fresh() -> None:
+    fresh = session.FreshCorrection(max_age=0.2)
+    fresh.offer("h", now=1.0)
+    assert fresh.take(now=1.1) == "h" and fresh.take(now=1.1) is None
+    fresh.offer("h", now=1.0)
+    assert fresh.take(now=1.5) is None
+
+
+def test_start_up_waits_for_whoever_the_settings_say() -> None:
+    cfg = session.LearnerSettings(wait_for_teacher=True, wait_for_recorder=True)
+    missing = session.missing_peers(cfg, step_readers=1, unread=["/taspl/status"], teachers=0)
+    assert missing == [
+        "the controller and the recorder reading /taspl/step",
+        "the recorder reading /taspl/status",
+        "a teacher writing /taspl/correction",
+    ]
+    assert session.missing_peers(session.LearnerSettings(), 1, ["/taspl/status"], 0) == []
+
+
+class ToyTask:
+    spec = SPEC
+    episode_seconds = 1.0
+
+    @staticmethod
+    def reward(s: np.ndarray) -> float:
+        return -abs(float(s[0]))
+
+    @staticmethod
+    def success(s: np.ndarray) -> bool:
+        return abs(float(s[0])) < 0.01
+
+
+def test_episodes_end_by_goal_or_time_are_logged_and_the_models_saved(tmp_path: Path) -> None:
+    agent = PilotingAgent.create(SPEC, (1.0, 1.0), (0.1, 0.1), AgentConfig(explore_steps=0))
+    cfg = session.LearnerSettings(checkpoint_dir=str(tmp_path), control_rate=5.0, max_episodes=2)
+    run = session.LearnerSession(agent, ToyTask(), cfg)
+    assert run.max_steps == 5
+    decisions = [run.tick(np.array([0.5, 0.0]), None) for _ in range(6)]
+    assert all(d is not None for d in decisions[:5]) and decisions[5] is None  # time is up
+    record = run.end()
+    assert (record.steps, record.success) == (5, False)
+    assert run.tick(np.array([0.0, 0.0]), None) is None  # the goal at once
+    assert run.end().success and run.finished
+    assert len(session.EpisodeLog.read(tmp_path / "episodes.csv")) == 2
+    assert (tmp_path / "policy.pt").exists() and (tmp_path / "dynamics.pt").exists()
+    assert session.LearnerSession(agent, ToyTask(), cfg).set_mode("dance")[0] is False
