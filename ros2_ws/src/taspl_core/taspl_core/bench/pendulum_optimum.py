@@ -3,7 +3,9 @@
     python -m taspl_core.bench.pendulum_optimum [--variant all]
 
 Table I's Pendulum return (-86.63) is better than the closed-form expert the
-simulated teacher is built on. This estimates the best return for the same
+simulated teacher is built on, and better than any policy of this action set
+on the bench's starts: the bench's targets are 5 % from the optimum this
+computes. This estimates the best return for the same
 action set by finite-horizon dynamic programming over a grid of
 (theta, theta_dot), with the env's own equations, constants, cost and episode
 length, then plays that policy, the expert and zero torque in the real
@@ -139,8 +141,10 @@ def reuse_starts(variant: str, runs: int, episodes: int) -> list[int]:
 
 def _variants_table(names: list[str], runs: int, episodes: int) -> None:
     """The optimum in each changed environment, from the bench's reuse evaluation starts."""
-    print("| modification | Table I return | dynamic programming, its value estimate | played |")
-    print("|---|---|---|---|")
+    print(
+        "| modification | bench target | dynamic programming, its value estimate | played | target from played |"
+    )
+    print("|---|---|---|---|---|")
     for name in names:
         env = TaskEnv(ENV, name)
         optimum = GridPolicy(PendulumModel.of(env))
@@ -148,7 +152,8 @@ def _variants_table(names: list[str], runs: int, episodes: int) -> None:
         estimate = np.array([optimum.value(env.reset(seed=s)) for s in starts])
         played = play(optimum, starts, name)
         target = env_defaults(ENV).target(name)
-        print(f"| {name} | {target:g} | {_stats(estimate)} | {_stats(played)} |")
+        gap = target / played.mean() - 1.0
+        print(f"| {name} | {target:g} | {_stats(estimate)} | {_stats(played)} | {gap:+.1%} |")
 
 
 def main() -> None:

@@ -363,13 +363,16 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
         policy=_CLASSIC_POLICY,
         teach_steps=3000,
         reuse_steps=600,
-        target_return=-86.63,
+        # Table I's returns (-86.63; mph -61.66, mpd -121.88, fh -149.86, fd -74.12, fn -85.78)
+        # are better than the optimum of these five torque levels on the bench's starts
+        # (`pendulum_optimum --variant all`, played): the targets are 5 % from that optimum.
+        target_return=-157.0,
         variant_targets={
-            "mph": -61.66,
-            "mpd": -121.88,
-            "fh": -149.86,
-            "fd": -74.12,
-            "fn": -85.78,
+            "mph": -96.9,
+            "mpd": -205.2,
+            "fh": -181.8,
+            "fd": -98.1,
+            "fn": -136.6,
         },
     ),
     "Acrobot-v1": EnvDefaults(
@@ -392,6 +395,11 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
         # points, more than the 25 between Table I's targets (docs/benchmarks.md).
         eval_episodes=10,
         explore_fit_updates=10_000,  # N_e is 5000 here: 64 passes, as Pendulum's and Acrobot's 1000
+        # f fixed while taught (it still learns when reused): with f learning online, pi_o
+        # acting through a moving f swung and collapsed (seed 6: -12 at step 800, -828 at the
+        # end; both models worse than at their best); fixed, 10 seeds end at -81 on average, worst
+        # -324 (docs/benchmarks.md), against -187 ± 230, worst -828.
+        online_fdm_in_teach=False,
         target_return=-164.9,
         variant_targets={
             "mh": -189.31,
