@@ -249,3 +249,30 @@ def test_an_angle_crossing_pi_is_stored_as_the_small_step_it_is() -> None:
     np.testing.assert_array_equal(spec.unwrap_next(s, s), s)
     with pytest.raises(ValueError, match="angular"):
         TaskSpec("bad", ("x",), (0,), 2, (0.1,), (1.0,), angular=(1,))
+
+
+def test_explore_asked_for_keeps_exploring_and_f_learns_online() -> None:
+    """After the initial phase, or with none, explore is open-ended: random actions, f on
+    the online schedule, no refit of the initial phase and no switch."""
+    agent = new_agent(explore_steps=100)
+    explore(agent, 100)
+    assert agent.mode == "teach" and agent.dynamics.seeded
+    agent.set_mode("explore")
+    fits = []
+    original_fit = agent.dynamics.fit
+    agent.dynamics.fit = lambda n: fits.append(n) or original_fit(n)
+    explore(agent, 50)
+    assert agent.mode == "explore" and agent.explored == 100
+    assert fits == [agent.cfg.fdm_online_updates] * 5  # every T = 10 transitions
+    never = new_agent(mode="explore")  # no initial phase asked for
+    explore(never, 30)
+    assert never.mode == "explore" and np.isfinite(never.fdm_loss)
+
+
+def test_a_corrected_tick_runs_the_iidm_once() -> None:
+    agent = new_agent()
+    calls = []
+    iidm = agent.iidm
+    agent.iidm = lambda s, o: calls.append(o) or iidm(s, o)
+    agent.act(np.array([0.2, 0.0]), np.array([1, 0]))
+    assert len(calls) == 1

@@ -8,13 +8,22 @@ import ast
 from pathlib import Path
 
 import pytest
+import yaml
 
-from taspl_core.method.learner_session import LearnerSettings
-from taspl_core.method.settings import AgentConfig, NetConfig, flat_settings, from_flat
-from taspl_core.nodes.node_main import print_help
+from taspl_core.method.learner_session import LearnerSettings, agent_from_parameters
+from taspl_core.method.settings import (
+    AgentConfig,
+    NetConfig,
+    flat_settings,
+    from_flat,
+    setting_names,
+)
+from taspl_core.method.task_spec import TaskSpec
+from taspl_core.nodes.node_main import declare_settings, print_help
 from taspl_core.robot.step_gate import ControllerSettings
 
 PACKAGE = Path(__file__).parents[2] / "ros2_ws/src/taspl_core/taspl_core"
+CONFIG = PACKAGE.parent / "config"
 LAYERS = ["method", "envs", "algorithms", "bench", "robot", "bags", "graph", "nodes"]
 """Bottom to top: a folder may import its own and those before it (robot and bags need
 only method; graph and nodes anything below)."""
@@ -83,3 +92,47 @@ def test_no_flat_module_is_left_and_no_two_modules_share_a_name() -> None:
     assert sorted(p.name for p in PACKAGE.glob("*.py")) == ["__init__.py"]
     names = [p.stem for p in PACKAGE.rglob("*.py") if p.stem != "__init__"]
     assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+
+
+def test_values_are_read_as_the_type_of_their_setting() -> None:
+    cfg = from_flat(AgentConfig(), {"policy_lr": 1, "fdm_layers": [64.0, 64.0]})
+    assert cfg.policy.lr == 1.0 and isinstance(cfg.policy.lr, float)
+    assert cfg.fdm.layers == (64, 64) and all(isinstance(v, int) for v in cfg.fdm.layers)
+    with pytest.raises(ValueError, match="online_fdm_in_teach is true or false"):
+        from_flat(AgentConfig(), {"online_fdm_in_teach": "no"})
+    with pytest.raises(ValueError, match="t_update is a whole number"):
+        from_flat(AgentConfig(), {"t_update": 2.5})
+
+
+def test_the_learner_yaml_holds_only_settings_and_a_typo_is_refused() -> None:
+    names = setting_names(LearnerSettings(), AgentConfig())
+    for path in sorted(CONFIG.glob("learner*.yaml")):
+        keys = set(yaml.safe_load(path.read_text())["learner"]["ros__parameters"])
+        assert keys <= names, f"{path.name}: {sorted(keys - names)} are no settings"
+    spec = TaskSpec("toy", ("x", "v"), (0, 1), 3, (0.1, 0.1), (1.0, 1.0))
+    scales = {"state_scale": [1.0, 1.0], "delta_scale": [0.1, 0.1]}
+    with pytest.raises(ValueError, match=r"unknown learner settings \['fdm_updates_per_step'\]"):
+        agent_from_parameters(spec, scales | {"fdm_updates_per_step": 1})
+    agent = agent_from_parameters(spec, scales | {"policy_lr": 0.01, "explore_steps": 0})
+    assert agent.cfg.policy.lr == 0.01 and agent.mode == "teach"
+
+
+def test_a_node_takes_a_whole_number_for_a_float_parameter() -> None:
+    """Parameters are typed by their dataclass field, so a YAML 5 for teacher_timeout (a
+    float) is read as 5.0, as bench and retraining read it, not refused by rclpy."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    context = Context()
+    rclpy.init(context=context, args=[])
+    try:
+        overrides = [Parameter("teacher_timeout", value=5), Parameter("state_scale", value=[1, 2])]
+        node = Node("settings_probe", context=context, parameter_overrides=overrides)
+        p = declare_settings(node, LearnerSettings())
+        cfg = from_flat(LearnerSettings(), p)
+        assert cfg.teacher_timeout == 5.0 and cfg.state_scale == (1.0, 2.0)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -11,7 +11,7 @@ oracle:
     lockstep: true
     # Feedback probability p0 * exp(-beta * t), t = states answered; and the
     # dead band as a fraction of each dim's e_o. p0 and beta as the library
-    # teacher's (taspl_core.config.TeacherConfig), after BD-COACH; `bench` on
+    # teacher's (taspl_core.envs.run_config.TeacherConfig), after BD-COACH; `bench` on
     # the robot tasks reads these values too.
     p0: 0.8
     beta: 0.0005

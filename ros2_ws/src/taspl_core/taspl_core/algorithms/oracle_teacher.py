@@ -15,7 +15,7 @@ improves. The oracle does the same:
 3. where it does, ``h_i = sign(difference_i)`` on dims with
    ``|difference_i| > dead_band_i`` and 0 elsewhere.
 
-It follows `taspl_core.teachers.StateSpaceTeacher` (the same decaying
+It follows `taspl_core.algorithms.teachers.StateSpaceTeacher` (the same decaying
 attention, p0 and beta by default, and a per-dim dead band, here a fraction of
 e_o), computed from the state stream alone: the library teacher compares next
 states under the expert's and the agent's actions, which needs the agent's

@@ -5,11 +5,8 @@ from __future__ import annotations
 
 from taspl_core.graph.node_params import learner_parameters
 from taspl_core.method.agent import PilotingAgent
-from taspl_core.method.learner_session import LearnerSettings, per_dim
-from taspl_core.method.settings import AgentConfig, from_flat
+from taspl_core.method.learner_session import agent_from_parameters
 from taspl_core.robot.task_registry import RobotTaskDefinition, make_task
-
-SCALES = ("state_scale", "delta_scale")
 
 
 def learner_agent(
@@ -23,6 +20,4 @@ def learner_agent(
     `overrides`), and the task: retraining and offline teaching learn as the robot does."""
     task = make_task(task_name, variant)
     p = learner_parameters(task_name) | (overrides or {})
-    scales = (per_dim(task.spec, k, p.get(k, LearnerSettings().state_scale)) for k in SCALES)
-    cfg = from_flat(AgentConfig(), p)
-    return PilotingAgent.create(task.spec, *scales, cfg, seed=seed, mode=mode), task
+    return agent_from_parameters(task.spec, p, seed, mode), task

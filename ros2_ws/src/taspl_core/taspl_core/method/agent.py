@@ -7,17 +7,19 @@ outside, one control tick at a time:
 
     decision = agent.act(s, h)   # the action for s (h: the teacher's correction, if any)
     ...send decision.action, wait for the next state s'...
-    agent.observe(s')            # (s, a, s') into E; every T-th transition trains f
+    agent.observe(s')            # f learns from (s, a, s') as the mode allows
     agent.learn()                # the pi_o updates this tick owes
 
 `act` keeps pi_o's updates out of the path from state to command; a robot
 sends the command before it calls `learn` (a tick not yet learned from is
 learned from at the next `act`). Modes:
 
-  explore           random actions into E; after N_e of them f is fitted and the agent
-                    switches itself to the mode it was made for (the offline strategies)
+  explore           random actions; first (the offline strategies) N_e of them into E, then
+                    f is fitted and the agent switches itself to the mode it was made for;
+                    explore asked for on its own keeps going, f learning online
   teach             pi_o acts through the IIDM; a correction h gives o_hat = o + h * e_o,
-                    one immediate update of pi_o, and a batch update every T steps
+                    one immediate update of pi_o, and a batch update every T steps; f learns
+                    online too unless cfg.online_fdm_in_teach is off
   execute           pi_o and f act, nothing learns, corrections are ignored
   relearn_dynamics  pi_o frozen, corrections ignored; only f learns (the reuse of Alg. 1)
 """
@@ -164,19 +166,18 @@ class PilotingAgent:
         corrected = False
         if self.mode == "explore":
             action, o_des = self.dynamics.random_action(s), o.copy()
+        elif h is not None and np.any(h) and self.mode == "teach":
+            o_des = o + np.asarray(h) * self.e_o
+            action = self.iidm(s, o_des)
+            self._owed_correction = (o, o_des.copy())
+            self.corrections += 1
+            corrected = True
         else:
+            if h is not None and np.any(h):
+                self.ignored_corrections += 1
             if proposal is None:
                 proposal = self.propose(s)
             action, o_des = proposal.action, proposal.o_des
-            if h is not None and np.any(h):
-                if self.mode == "teach":
-                    o_des = o + np.asarray(h) * self.e_o
-                    action = self.iidm(s, o_des)
-                    self._owed_correction = (o, o_des.copy())
-                    self.corrections += 1
-                    corrected = True
-                else:
-                    self.ignored_corrections += 1
         self.steps += 1
         if self.mode == "teach":
             self.taught += 1
@@ -189,13 +190,13 @@ class PilotingAgent:
         if self._prev is None:
             return
         (s, a), self._prev = self._prev, None
-        if self.mode == "explore":
+        if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
             self.dynamics.add(s, a, s_next)
             self.explored += 1
             if self.explored >= self.cfg.explore_steps:
                 self.dynamics.finish_explore()
                 self.set_mode(self.after_explore)
-        elif self.mode == "relearn_dynamics" or (
+        elif self.mode in ("explore", "relearn_dynamics") or (
             self.mode == "teach" and self.cfg.online_fdm_in_teach
         ):
             self.dynamics.observe(s, a, np.asarray(s_next, dtype=np.float64))

@@ -6,10 +6,11 @@ offline       learned first from N_e random-policy steps, then kept updating onl
 online-init   as online, but starting from the original environment's model
 offline-init  as offline, but starting from the original environment's model
 
-One schedule for every strategy and every caller (bench, the learner node,
-retraining): while the agent acts, each transition goes into E and every T
+One schedule for every strategy and every caller (bench and the learner node):
+while the agent acts and f learns, each transition goes into E and every T
 transitions f takes `fdm_online_updates` gradient steps (Alg. 1 line 20). The
 thesis's schedule; it also keeps f's learning off T-1 of every T control ticks.
+(Retraining from bags fits f on a whole E instead.)
 """
 
 from __future__ import annotations
@@ -120,7 +121,11 @@ class Dynamics:
         self._bind(fdm)
 
     def reset(self) -> None:
-        """Forget what was learned: f back to where this strategy started it, E empty."""
+        """Forget what was learned: f back to where this strategy started it, E empty
+        (the true model has nothing to forget)."""
+        if not self.learns:
+            return
         self._bind(copy.deepcopy(self._initial))
+        self.loss = float("nan")
         self.buffer = experience_buffer(self.spec.state_dim, self.cfg.buffer_experience)
         self._seen = 0

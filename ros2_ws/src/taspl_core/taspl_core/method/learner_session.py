@@ -17,7 +17,7 @@ import numpy as np
 
 from taspl_core.method.agent import MODES, Decision, PilotingAgent, check_mode
 from taspl_core.method.episodes import Episode, EpisodeLog, EpisodeRecord
-from taspl_core.method.settings import setting
+from taspl_core.method.settings import AgentConfig, from_flat, setting, setting_names
 from taspl_core.method.task_spec import TaskSpec
 
 MAX_PENDING_CORRECTIONS = 200
@@ -31,7 +31,9 @@ class LearnerSettings:
     variant: str = setting("nominal", "the task variant the robot is in (n(s) may use it)")
     state_scale: tuple[float, ...] = setting((1.0,), "per state dim: inputs are s / state_scale")
     delta_scale: tuple[float, ...] = setting((1.0,), "per state dim: f predicts ds / delta_scale")
-    mode: str = setting("teach", f"mode after the explore phase: {', '.join(MODES)}")
+    mode: str = setting(
+        "teach", f"the mode to work in, after the explore phase if any: {', '.join(MODES)}"
+    )
     lockstep: bool = setting(True, "the simulator advances one control period per command")
     wait_for_teacher: bool = setting(False, "lockstep: wait for the Correction of each state")
     wait_for_recorder: bool = setting(
@@ -61,6 +63,19 @@ def per_dim(spec: TaskSpec, name: str, values: Any) -> tuple[float, ...]:
             f"got {list(out)}"
         )
     return out
+
+
+def agent_from_parameters(
+    spec: TaskSpec, params: dict[str, Any], seed: int = 0, mode: str = "teach"
+) -> PilotingAgent:
+    """The learner's agent from its flat parameters (the node's own, or its YAML files'
+    for code that learns as the node does); a name that is no setting is refused."""
+    known = setting_names(LearnerSettings(), AgentConfig()) | {"use_sim_time"}
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise ValueError(f"unknown learner settings {unknown}; valid: {', '.join(sorted(known))}")
+    scales = [per_dim(spec, k, params.get(k, ())) for k in ("state_scale", "delta_scale")]
+    return PilotingAgent.create(spec, *scales, from_flat(AgentConfig(), params), seed, mode)
 
 
 def state_error(spec: TaskSpec, s: np.ndarray, names: list[str], observed: list[int]) -> str:
@@ -177,7 +192,11 @@ class FreshCorrection:
 class LearnerSession:
     """Episodes of the agent on a live robot: a tick per state, log and save at each end."""
 
-    def __init__(self, agent: PilotingAgent, task: Any, cfg: LearnerSettings) -> None:
+    def __init__(
+        self, agent: PilotingAgent, task: Any, cfg: LearnerSettings, log: Any = None
+    ) -> None:
+        """`log(line)` hears what a person should know (exploration ending)."""
+        self.log_line = log or (lambda line: None)
         self.agent = agent
         self.task = task
         self.cfg = cfg
@@ -190,7 +209,13 @@ class LearnerSession:
 
     def tick(self, s: np.ndarray, h: np.ndarray | None) -> Decision | None:
         """The decision for state `s`; None when the episode ends at `s` (call end())."""
+        exploring = self.agent.mode == "explore"
         self.agent.observe(s)
+        if exploring and self.agent.mode != "explore":
+            self.log_line(
+                f"explored {self.agent.explored} steps (f loss {self.agent.fdm_loss:.4g}); "
+                f"now {self.agent.mode}"
+            )
         if self.episode is None:
             metric = getattr(self.task, "episode_metric", None)
             self.episode = Episode(

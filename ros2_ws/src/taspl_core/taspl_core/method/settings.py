@@ -79,10 +79,24 @@ def from_flat(cfg: T, params: Mapping[str, Any], prefix: str = "") -> T:
         if is_dataclass(current):
             changes[f.name] = from_flat(current, params, name + "_")
         elif name in params:
-            value = params[name]
-            changes[f.name] = tuple(value) if isinstance(current, tuple) else type(current)(value)
+            changes[f.name] = _as_type_of(current, params[name], name)
     return replace(cfg, **changes)
 
 
-def setting_names(cls: type = AgentConfig) -> set[str]:
-    return {name for name, _, _ in flat_settings(cls())}
+def _as_type_of(current: Any, value: Any, name: str) -> Any:
+    """`value` as the type of the default (a YAML 5 for a float, [64.0] for int layers)."""
+    if isinstance(current, tuple):
+        kind = type(current[0]) if current else float
+        return tuple(_as_type_of(kind(), v, name) for v in value)
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} is true or false, not {value!r}")
+        return value
+    if isinstance(current, int) and float(value) != int(value):
+        raise ValueError(f"{name} is a whole number, not {value!r}")
+    return type(current)(value)
+
+
+def setting_names(*defaults: object) -> set[str]:
+    """The flat names of the settings of `defaults` (the parameters a node declares)."""
+    return {name for cfg in defaults for name, _, _ in flat_settings(cfg)}

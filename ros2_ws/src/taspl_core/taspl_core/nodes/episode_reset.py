@@ -23,10 +23,10 @@ class ResetRequester:
         self._future = self._retry = None
         self._seed = 0
 
-    def request_when_matched(self, missing: Callable[[], list[str]], seed: int) -> None:
-        """Reset only once `missing()` names no one: a lockstep step published before its
-        reader matched would be lost and the loop would wait forever (every 5 s a line
-        says who is still missing)."""
+    def when_matched(self, missing: Callable[[], list[str]], then: Callable[[], None]) -> None:
+        """Call `then` (which asks for the reset) once `missing()` names no one: a lockstep
+        step published before its reader matched would be lost and the loop would wait
+        forever (every 5 s a line says who is still missing)."""
         polls = 0
 
         def poll() -> None:
@@ -37,7 +37,7 @@ class ResetRequester:
                     self.node.get_logger().warning(f"waiting for {' and '.join(who)}")
                 return
             self.node.destroy_timer(timer)
-            self.request(seed)
+            then()
 
         timer = self.node.create_timer(MATCH_POLL_S, poll, clock=self.clock)
 

@@ -25,7 +25,6 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from taspl_core.method import learner_session as session
-from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.settings import AgentConfig, from_flat
 from taspl_core.nodes import qos
 from taspl_core.nodes.episode_reset import ResetRequester
@@ -55,14 +54,11 @@ class Learner(Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.task = make_task(cfg.task, cfg.variant)
         spec = self.spec = self.task.spec
-        scales = (session.per_dim(spec, k, p[k]) for k in ("state_scale", "delta_scale"))
-        self.agent = PilotingAgent.create(
-            spec, *scales, from_flat(AgentConfig(), p), cfg.seed, cfg.mode
-        )
+        self.agent = session.agent_from_parameters(spec, p, cfg.seed, cfg.mode)
         if cfg.load:
             loaded = self.agent.load(Path(cfg.checkpoint_dir), cfg.load_which)
             self.get_logger().info(f"loaded {', '.join(str(x) for x in loaded)}")
-        self.session = session.LearnerSession(self.agent, self.task, cfg)
+        self.session = session.LearnerSession(self.agent, self.task, cfg, self.get_logger().info)
         self.rejected = 0
         self.gate = session.EpisodeGate()
         self._pending_timer = None
@@ -94,7 +90,7 @@ class Learner(Node):
         )
         if cfg.lockstep and self.reset is not None:
             self.gate.close()  # hold the simulator's start-up state: the reset comes first
-            self.reset.request_when_matched(self._missing, self._reset_seed())
+            self.reset.when_matched(self._missing, self._request_reset)
         else:
             self._request_reset()
 
@@ -190,10 +186,7 @@ class Learner(Node):
         if self.reset is None:
             self.get_logger().info(f"call ~/next_episode to start episode {self.session.number}")
             return
-        self.reset.request(self._reset_seed())
-
-    def _reset_seed(self) -> int:
-        return self.cfg.seed * 100_003 + self.session.number
+        self.reset.request(self.cfg.seed * 100_003 + self.session.number)
 
     def _reset_done(self, response: ResetEpisode.Response) -> None:
         if not response.success:
@@ -213,7 +206,9 @@ class Learner(Node):
 
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response):
         response.success, response.message = self.session.set_mode(request.mode)
-        self.get_logger().info(response.message)
+        (self.get_logger().info if response.success else self.get_logger().warning)(
+            response.message
+        )
         return response
 
     def _on_save(self, request: ModelIO.Request, response: ModelIO.Response):

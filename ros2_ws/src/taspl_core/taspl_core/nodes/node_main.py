@@ -47,7 +47,8 @@ def declare_settings(node: Node, *defaults: object) -> dict[str, Any]:
     values = {}
     for cfg in defaults:
         for name, default, why in flat_settings(cfg):
-            descriptor = ParameterDescriptor(description=why)
+            # Typed by the dataclass, not by rclpy: a YAML 5 for a float setting is fine.
+            descriptor = ParameterDescriptor(description=why, dynamic_typing=True)
             values[name] = node.declare_parameter(name, default, descriptor).value
     return values
 

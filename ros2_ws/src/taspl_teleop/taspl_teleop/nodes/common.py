@@ -12,7 +12,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.timer import Timer
 
-from taspl_core.graph.node_params import node_parameters
 from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_yaml_parameters
 from taspl_msgs.msg import Correction
@@ -28,12 +27,6 @@ LATCHED = qos.LOCKSTEP
 (the first state of an episode may go out before the oracle is up)."""
 SENSOR = qos.SENSOR
 """Streams where only the newest sample matters (state for a human teacher, joy)."""
-
-
-def load_defaults(package: str, name: str) -> dict[str, Any]:
-    """The `<name>.ros__parameters` block of the package's config/<name>.yaml (`name` is the
-    executable's default node name, so a remapped node still finds its defaults)."""
-    return node_parameters(package, name)
 
 
 def declare_parameters(
