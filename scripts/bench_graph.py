@@ -1,11 +1,12 @@
-"""Graph benchmarks (issue 6), printed as markdown rows for docs/benchmarks.md.
+"""Graph benchmarks, printed as markdown rows for docs/benchmarks.md.
 
     source env.sh && python scripts/bench_graph.py
 
 1. learner compute per tick, car_balance settings, teach mode with a correction
    every third tick and online f updates, one thread: the part the command
-   waits for (PilotingAgent.act) and the whole tick (act, then learn, which
-   the learner calls after publishing the command);
+   waits for (PilotingAgent.observe, f's update every T ticks, then act) and
+   the whole tick (then learn, which the learner calls after publishing the
+   command);
 2. state -> command latency through the live graph in real time (a probe
    node times /taspl/state to the /taspl/step with the same stamp), beside the
    plain DDS round trip measured in the same run;
@@ -44,6 +45,7 @@ def learner_compute() -> list[str]:
         s = rng.normal(size=4) * 0.1
         h = np.array([1, 0]) if t % 3 == 0 else None
         start = time.perf_counter()
+        agent.observe(s)  # f learns from the transition that led here (every T ticks)
         agent.act(s, h)
         sent = time.perf_counter()
         agent.learn()
@@ -51,7 +53,10 @@ def learner_compute() -> list[str]:
         whole.append(time.perf_counter() - start)
     rows = []
     for what, times in (
-        ("learner compute state -> command (act: f update + IIDM)", to_command),
+        (
+            "learner compute state -> command (observe: f every T ticks; act: pi_o + IIDM)",
+            to_command,
+        ),
         ("learner compute, whole tick (act + learn: pi_o updates after the command)", whole),
     ):
         ms = np.array(times[200:]) * 1e3
