@@ -110,7 +110,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{args.task}, {args.episodes} episodes then {args.eval} evaluated, {overrides or ''}")
     for seed in args.seeds:
         start = time.monotonic()
-        run = OfflineTeaching(args.task, seed, overrides)
+        try:
+            run = OfflineTeaching(args.task, seed, overrides)
+        except ValueError as err:  # an unknown task or setting: one line, not a traceback
+            parser.error(str(err))
         taught = [run.run_episode("teach") for _ in range(args.episodes)]
         run.start_evaluation()
         executed = [run.run_episode("execute") for _ in range(args.eval)]
