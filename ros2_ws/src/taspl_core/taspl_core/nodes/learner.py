@@ -206,9 +206,10 @@ class Learner(Node):
 
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response):
         response.success, response.message = self.session.set_mode(request.mode)
-        (self.get_logger().info if response.success else self.get_logger().warning)(
-            response.message
-        )
+        if response.success:
+            self.get_logger().info(response.message)
+        else:  # rclpy's loggers want one severity per call site
+            self.get_logger().warning(response.message)
         return response
 
     def _on_save(self, request: ModelIO.Request, response: ModelIO.Response):
