@@ -136,3 +136,23 @@ def test_a_node_takes_a_whole_number_for_a_float_parameter() -> None:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_the_library_imports_no_ros_outside_its_nodes() -> None:
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.parent.name == "nodes":
+            continue
+        tree = ast.parse(path.read_text())
+        roots = {
+            name.split(".")[0]
+            for node in ast.walk(tree)
+            for name in (
+                [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else []
+            )
+        }
+        ros = roots & {"rclpy", "taspl_msgs", "rosidl_runtime_py", "std_msgs", "sensor_msgs"}
+        assert not ros, f"{path.relative_to(PACKAGE)} imports {sorted(ros)}"
