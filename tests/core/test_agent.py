@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from taspl_core.method import checkpoints
 from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
@@ -219,9 +220,27 @@ def test_checkpoints_round_trip_and_refuse_the_wrong_task(tmp_path: Path) -> Non
 
     (tmp_path / "policy.pt").write_bytes(b"not a checkpoint")
     kept_policy = fresh.policy
-    with pytest.raises(Exception):  # noqa: B017 - torch raises its own unpickling errors
+    with pytest.raises(checkpoints.CheckpointError, match=r"policy\.pt: unreadable"):
         fresh.load(tmp_path, "both")
     assert fresh.policy is kept_policy
+
+
+def test_an_agent_never_writes_over_the_checkpoint_it_loaded(tmp_path: Path) -> None:
+    """Each agent saves its own version; the links name the newest, earlier ones stay."""
+    taught = new_agent(explore_steps=200)
+    explore(taught, 200)
+    taught.save(tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.glob("*-*.pt")}
+    resumed = new_agent(seed=3)
+    resumed.load(tmp_path)
+    explore(resumed, 50)
+    resumed.save(tmp_path)
+    resumed.save(tmp_path)  # later saves of one agent replace its own version only
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("*-0001.pt")} == before
+    assert sorted(p.name for p in tmp_path.glob("*-*.pt")) == [
+        "dynamics-0001.pt", "dynamics-0002.pt", "policy-0001.pt", "policy-0002.pt",
+    ]  # fmt: skip
+    assert (tmp_path / "policy.pt").resolve().name == "policy-0002.pt"
 
 
 def test_unknown_mode_lists_the_valid_ones() -> None:

@@ -95,3 +95,43 @@ def test_episodes_end_by_goal_or_time_are_logged_and_the_models_saved(tmp_path: 
     assert len(session.EpisodeLog.read(tmp_path / "episodes.csv")) == 2
     assert (tmp_path / "policy.pt").exists() and (tmp_path / "dynamics.pt").exists()
     assert session.LearnerSession(agent, ToyTask(), cfg).set_mode("dance")[0] is False
+
+
+def test_the_start_up_lines_say_what_max_episodes_counts_and_warn_when_it_ends_in_exploration(
+    tmp_path: Path,
+) -> None:
+    def lines(max_episodes: int) -> list[str]:
+        agent = PilotingAgent.create(SPEC, (1.0, 1.0), (0.1, 0.1), AgentConfig(explore_steps=12))
+        cfg = session.LearnerSettings(
+            checkpoint_dir=str(tmp_path), control_rate=5.0, max_episodes=max_episodes
+        )
+        return session.LearnerSession(agent, ToyTask(), cfg).describe(lockstep=True)
+
+    ready, *warning = lines(3)  # 12 explore steps at 5 a episode: 3 exploring episodes
+    assert "explore for 12 steps (3 episodes), then teach" in ready
+    assert "3 episodes in all, exploration's included" in ready
+    assert warning == [
+        "max_episodes 3 ends within exploration: no teach episode will run (give at least 4)"
+    ]
+    assert len(lines(4)) == 1 and len(lines(0)) == 1
+
+
+def test_a_non_finite_model_is_not_saved_at_an_episode_end_and_the_files_are_kept(
+    tmp_path: Path,
+) -> None:
+    import torch
+
+    agent = PilotingAgent.create(SPEC, (1.0, 1.0), (0.1, 0.1), AgentConfig(explore_steps=0))
+    heard: list[str] = []
+    cfg = session.LearnerSettings(checkpoint_dir=str(tmp_path), control_rate=5.0)
+    run = session.LearnerSession(agent, ToyTask(), cfg, heard.append)
+    run.tick(np.array([0.0, 0.0]), None)
+    run.end()
+    good = {p.name: p.read_bytes() for p in tmp_path.glob("*.pt")}
+    with torch.no_grad():
+        next(agent.policy.parameters()).fill_(float("nan"))
+    run.tick(np.array([0.0, 0.0]), None)
+    run.end()
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("*.pt")} == good
+    assert len(heard) == 1 and "save failed, the files kept as they were" in heard[0]
+    assert "holds non-finite values" in heard[0]

@@ -103,3 +103,22 @@ def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:
         ValueError, match="lacks /taspl/status, /taspl/step, needed to retrain dynamics"
     ):
         check_topics([tmp_path / "bag"], "dynamics")
+
+
+@pytest.mark.parametrize("damage", ["truncated", "no_metadata"])
+def test_retrain_on_a_damaged_bag_is_one_line(tmp_path: Path, capsys, damage: str) -> None:
+    from taspl_core.nodes import retrain as retrain_cli
+
+    bag = tmp_path / "bag"
+    write_teaching_bag(bag, episodes=2)
+    mcap = next(bag.glob("*.mcap"))
+    if damage == "truncated":
+        mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    else:
+        (bag / "metadata.yaml").unlink()
+    with pytest.raises(SystemExit) as stopped:
+        retrain_cli.main([str(bag), "--task", "car_balance", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert stopped.value.code == 1
+    assert err.startswith(f"retrain: cannot read bag {bag}") and err.count("\n") == 1, err
+    assert "bag_info --recover" in err and not (tmp_path / "out").exists()

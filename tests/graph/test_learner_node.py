@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -159,6 +160,42 @@ def test_services_switch_mode_and_guard_models(graph, learner, tmp_path: Path) -
 
     assert learner.stop() == 0
     assert "saved" in learner.log()
+
+
+def _folder(path: Path) -> dict[str, str | bytes]:
+    """Every entry of a folder as it is on disk: a link's target, a file's bytes."""
+    return {p.name: str(p.readlink()) if p.is_symlink() else p.read_bytes() for p in path.iterdir()}
+
+
+def test_a_nan_checkpoint_is_refused_at_start_and_the_folder_left_as_it_was(
+    graph, tmp_path: Path
+) -> None:
+    agent, _ = learner_agent("car_balance", "nominal", 0)
+    ckpt = tmp_path / "ckpt"
+    agent.save(ckpt)
+    blob = torch.load(ckpt / "policy.pt", weights_only=True)
+    next(v for v in blob["state_dict"].values() if v.ndim == 2)[0, 0] = float("nan")
+    torch.save(blob, ckpt / "policy.pt")  # through the link, into policy-0001.pt
+    before = _folder(ckpt)
+    proc = graph.spawn(
+        [
+            "learner",
+            "--ros-args",
+            "--params-file",
+            str(CONFIG / "learner.yaml"),
+            "--params-file",
+            str(CONFIG / "learner_car_balance.yaml"),
+            "-p",
+            "load:=true",
+            "-p",
+            f"checkpoint_dir:={ckpt}",
+        ]
+    )
+    assert proc.popen.wait(30) == 1
+    log = proc.log()
+    assert "not starting: load refused" in log and "holds non-finite values" in log, log
+    assert "Traceback" not in log
+    assert _folder(ckpt) == before
 
 
 def _pinned_ticks() -> list[tuple[tuple[float, ...], tuple[int, int]]]:

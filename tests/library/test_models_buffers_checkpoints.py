@@ -62,28 +62,94 @@ def test_policy_and_fdm_checkpoints_round_trip_separately(tmp_path):
     fdm = ForwardModel(4, 2, (16, 16), (1.0, 1.0, 0.1, 1.0), (0.02, 0.2, 0.02, 0.3))
     checkpoints.save(tmp_path / "pi_o.pt", pol, "CartPole-v1", ("x", "xd", "th", "thd"))
     checkpoints.save(tmp_path / "f.pt", fdm, "CartPole-v1")
-    pol2, meta = checkpoints.load(tmp_path / "pi_o.pt", "policy", obs_dim=4)
-    fdm2, _ = checkpoints.load(tmp_path / "f.pt", "fdm", state_dim=4, num_actions=2)
+    pol2, meta = checkpoints.load(tmp_path / "pi_o.pt", "policy", "CartPole-v1", obs_dim=4)
+    fdm2, _ = checkpoints.load(tmp_path / "f.pt", "fdm", "CartPole-v1", state_dim=4, num_actions=2)
     o = np.array([0.1, 0.2, 0.01, -0.3])
     np.testing.assert_allclose(pol2.predict(o), pol.predict(o))
     np.testing.assert_allclose(fdm2.predict_all(o), fdm.predict_all(o))
     assert meta["task"] == "CartPole-v1" and meta["hidden"] == [32, 32]
 
 
-def test_checkpoint_refuses_wrong_dimensions_and_kind(tmp_path):
+def test_checkpoint_refuses_wrong_dimensions_kind_and_task(tmp_path):
     pi_s = StateActionPolicy(4, 2, (16,), (1.0,) * 4)
-    checkpoints.save(tmp_path / "pi_s.pt", pi_s)
-    with pytest.raises(ValueError, match="num_actions is 2, this task needs 3"):
-        checkpoints.load(tmp_path / "pi_s.pt", "state_action_policy", num_actions=3)
-    with pytest.raises(ValueError, match="expected 'fdm'"):
-        checkpoints.load(tmp_path / "pi_s.pt", "fdm")
+    checkpoints.save(tmp_path / "pi_s.pt", pi_s, "CartPole-v1")
+    with pytest.raises(checkpoints.CheckpointError, match="num_actions is 2, this task needs 3"):
+        checkpoints.load(tmp_path / "pi_s.pt", "state_action_policy", "CartPole-v1", num_actions=3)
+    with pytest.raises(checkpoints.CheckpointError, match="expected 'fdm'"):
+        checkpoints.load(tmp_path / "pi_s.pt", "fdm", "CartPole-v1")
+    with pytest.raises(checkpoints.CheckpointError, match="for task 'CartPole-v1', not 'car'"):
+        checkpoints.load(tmp_path / "pi_s.pt", "state_action_policy", "car")
 
 
-def test_checkpoint_loading_runs_no_pickled_code(tmp_path):
+def test_checkpoint_without_its_task_key_is_refused(tmp_path):
+    pol = TaskPolicy(2, (8,), (1.0, 1.0), (0.1, 0.1))
+    checkpoints.save(tmp_path / "p.pt", pol, "car_balance")
+    blob = torch.load(tmp_path / "p.pt", weights_only=True)
+    del blob["meta"]["task"]
+    torch.save(blob, tmp_path / "p.pt")
+    with pytest.raises(checkpoints.CheckpointError, match="trained for task None"):
+        checkpoints.load(tmp_path / "p.pt", "policy", "car_balance", obs_dim=2)
+
+
+def test_non_finite_weights_are_neither_loaded_nor_saved(tmp_path):
+    pol = TaskPolicy(2, (8,), (1.0, 1.0), (0.1, 0.1))
+    checkpoints.save(tmp_path / "p.pt", pol, "car_balance")
+    blob = torch.load(tmp_path / "p.pt", weights_only=True)
+    key = next(k for k, v in blob["state_dict"].items() if v.is_floating_point() and v.ndim == 2)
+    blob["state_dict"][key][0, 0] = float("nan")
+    torch.save(blob, tmp_path / "nan.pt")
+    with pytest.raises(checkpoints.CheckpointError, match=rf"nan\.pt: {key} holds non-finite"):
+        checkpoints.load(tmp_path / "nan.pt", "policy", "car_balance", obs_dim=2)
+    good = (tmp_path / "p.pt").read_bytes()
+    with torch.no_grad():
+        next(pol.parameters()).fill_(float("inf"))
+    with pytest.raises(checkpoints.CheckpointError, match="not saved"):
+        checkpoints.save(tmp_path / "p.pt", pol, "car_balance")
+    assert (tmp_path / "p.pt").read_bytes() == good
+
+
+@pytest.mark.parametrize(
+    "damage, reason",
+    [
+        (lambda b: b[: len(b) // 2], "truncated"),
+        (lambda b: b[:100], "truncated"),
+        (lambda b: b"", "truncated"),
+        (lambda b: b"\x00garbage", "truncated"),
+    ],
+)
+def test_damaged_checkpoint_is_one_line_naming_the_file(tmp_path, damage, reason):
+    pol = TaskPolicy(2, (8,), (1.0, 1.0), (0.1, 0.1))
+    checkpoints.save(tmp_path / "p.pt", pol, "car_balance")
+    (tmp_path / "p.pt").write_bytes(damage((tmp_path / "p.pt").read_bytes()))
+    with pytest.raises(checkpoints.CheckpointError, match=reason) as caught:
+        checkpoints.load(tmp_path / "p.pt", "policy", "car_balance", obs_dim=2)
+    message = str(caught.value)
+    assert message.startswith(str(tmp_path / "p.pt")) and "\n" not in message
+
+
+def test_save_version_never_writes_over_an_earlier_file(tmp_path):
+    pol = TaskPolicy(2, (8,), (1.0, 1.0), (0.1, 0.1))
+    checkpoints.save(tmp_path / "policy.pt", pol, "car_balance")  # a plain file, copied in
+    plain = (tmp_path / "policy.pt").read_bytes()
+    link = checkpoints.save_version(tmp_path, "policy.pt", 1, pol, "car_balance", ())
+    assert link.is_symlink() and link.resolve().name == "policy-0001.pt"
+    assert (tmp_path / "policy-0002.pt").read_bytes() == plain  # kept under its own number
+    first = link.resolve().read_bytes()
+    with torch.no_grad():
+        next(pol.parameters()).add_(1.0)
+    checkpoints.save_version(tmp_path, "policy.pt", 3, pol, "car_balance", ())
+    assert link.resolve().name == "policy-0003.pt"
+    assert (tmp_path / "policy-0001.pt").read_bytes() == first
+    assert checkpoints.newest_version(tmp_path) == 3
+    checkpoints.load(link, "policy", "car_balance", obs_dim=2)
+
+
+def test_checkpoint_loading_runs_no_pickled_code_and_says_so_without_advice(tmp_path, capsys):
     class Payload:
         def __reduce__(self):
             return (print, ("pwned",))
 
     torch.save({"meta": Payload(), "state_dict": {}}, tmp_path / "evil.pt")
-    with pytest.raises(Exception, match="Weights only load failed"):
-        checkpoints.load(tmp_path / "evil.pt", "policy")
+    with pytest.raises(checkpoints.CheckpointError, match="pickled Python objects; refused") as e:
+        checkpoints.load(tmp_path / "evil.pt", "policy", "car_balance")
+    assert "weights_only" not in str(e.value) and "pwned" not in capsys.readouterr().out

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -191,3 +193,53 @@ def test_lockstep_step_waits_for_the_joint_states_of_its_own_stamp(start_q) -> N
     gate.step(2, task.actions[2], reset_t)
     assert gate.resyncs == 2
     assert gate.watchdog(100.0) is None and not gate.holding  # nothing goes stale in lockstep
+
+
+def _burst_after_stall(gate: StepGate, q: np.ndarray) -> tuple[list[tuple[float, np.ndarray]], int]:
+    """Five steps at the control rate, a 3 s stall, then a backlog of 17 steps 2 ms apart
+    (as states queued during a stall arrive); the commands sent and the steps refused."""
+    period, action = gate.stepper.control_period, 4
+    delta = gate.actions[action]
+    t, sent, refused = 0.0, [], 0
+    for k in range(5 + 17):
+        t += period if k < 5 else (3.0 if k == 5 else 0.002)
+        gate.joint_state(q, t)  # an ideal arm: it is where it was told to be
+        try:
+            q = gate.step(action, delta, t).q
+        except RejectedStep as exc:
+            assert exc.key == "too_soon"
+            refused += 1
+            continue
+        sent.append((t, q))
+    return sent, refused
+
+
+def test_joint_speed_is_limited_per_second_and_a_burst_runs_at_the_control_rate(start_q) -> None:
+    task = make_task("car_balance")
+    period = 0.01  # 2 cm a step at 100 Hz asks more than the joints can do: the budget binds
+    limits = CartesianStepper(task.workspace, period).kin.speed_limits
+
+    def speeds(sent: list[tuple[float, np.ndarray]]) -> np.ndarray:
+        return np.array(
+            [np.abs(q1 - q0) / (t1 - t0) for (t0, q0), (t1, q1) in itertools.pairwise(sent)]
+        )
+
+    for min_interval in (0.0, 0.8 * period):
+        gate = StepGate(
+            CartesianStepper(task.workspace, period),
+            task.actions,
+            3 * period,
+            resync_tolerance=0.05,
+            delta_tolerance=1e-6,
+            min_interval_s=min_interval,
+        )
+        sent, refused = _burst_after_stall(gate, start_q)
+        v = speeds(sent)
+        assert np.all(v <= limits * (1 + 1e-6)), (v / limits).max()
+        assert (v / limits).max() > 0.9  # the limit was what bound the motion
+        burst = [t for t, _ in sent if t > 3.0]
+        if min_interval:
+            assert np.all(np.diff(burst) >= min_interval - 1e-9) and len(burst) <= 5
+            assert refused == 17 - len(burst) >= 12
+        else:
+            assert refused == 0 and len(burst) == 17

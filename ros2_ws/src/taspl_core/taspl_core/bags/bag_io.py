@@ -9,6 +9,7 @@ Jazzy machine that has taspl_msgs built.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.interfaces import Qos
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -118,9 +119,33 @@ class BagInfo:
         return "\n".join(lines)
 
 
+class BagError(ValueError):
+    """A bag that cannot be read; one line naming it, and the way out if it was cut off."""
+
+
+@contextmanager
+def _reading(path: Path) -> Iterator[Reader]:
+    """A Reader on `path`; whatever a missing, damaged or cut-off bag raises becomes one
+    BagError line."""
+    path = Path(path)
+    try:
+        with Reader(path) as reader:
+            yield reader
+    except (ReaderError, McapError, EOFError, KeyError, ValueError, OSError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        hint = ""
+        if path.is_dir() and not (path / "metadata.yaml").exists():
+            hint = (
+                f"; no metadata.yaml: if the recorder was killed, run bag_info --recover {path} OUT"
+            )
+        elif path.is_dir():
+            hint = f"; if it was cut off, bag_info --recover {path} OUT saves what it holds"
+        raise BagError(f"cannot read bag {path}: {reason}{hint}") from None
+
+
 def bag_info(path: Path) -> BagInfo:
     path = Path(path)
-    with Reader(path) as reader:
+    with _reading(path) as reader:
         topics = [
             TopicInfo(c.topic, c.msgtype, c.msgcount, list(c.ext.offered_qos_profiles))
             for c in reader.connections
@@ -136,14 +161,14 @@ def read_messages(
 ) -> Iterator[tuple[str, int, Any]]:
     """(topic, timestamp_ns, message) of the given topics, bag after bag, in time order."""
     for path in paths:
-        with Reader(Path(path)) as reader:
+        with _reading(Path(path)) as reader:
             wanted = [c for c in reader.connections if c.topic in topics]
             for conn, timestamp, raw in reader.messages(connections=wanted):
                 yield conn.topic, timestamp, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
 def bag_topics(path: Path) -> dict[str, str]:
-    with Reader(Path(path)) as reader:
+    with _reading(Path(path)) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
 
 

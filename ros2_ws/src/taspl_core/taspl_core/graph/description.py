@@ -45,7 +45,8 @@ class GraphOptions:
     load: str = ""
     """Models to load from checkpoint_dir at start: policy, dynamics, both, or '' for none."""
     episodes: int = 0
-    """The learner stops the graph after this many episodes; 0 runs until Ctrl-C."""
+    """The learner stops the graph after this many episodes, exploration's included (its
+    start-up line says how many explore); 0 runs until Ctrl-C."""
     explore_steps: int = -1
     """Random steps that seed f before `mode` starts; -1 keeps the learner's configured N_e."""
     viewer: bool = False

@@ -90,6 +90,7 @@ class PilotingAgent:
         self.spec = spec
         self.cfg = cfg
         self.rng = rng
+        self._versions: dict[Path, int] = {}  # save(): this agent's version in each folder
         self.policy = policy
         self.policy_trainer = Trainer(policy, cfg.policy.lr)
         self.dynamics = dynamics
@@ -228,20 +229,24 @@ class PilotingAgent:
         return self.policy_loss
 
     def save(self, directory: Path, which: str = "both") -> list[Path]:
-        """Write policy.pt and/or dynamics.pt, each atomically (write, then rename)."""
+        """Write policy.pt and/or dynamics.pt as links to this agent's own version of each
+        (checkpoints.save_version: one version number per agent and folder, so no file of
+        an earlier run, such as the one loaded, is written over; non-finite models are
+        refused with a CheckpointError and the files kept)."""
         self.learn()
-        directory = Path(directory)
-        saved = []
-        for _, model, name in self._models(which):
-            final = directory / name
-            tmp = final.with_suffix(".tmp")
-            checkpoints.save(tmp, model, self.spec.name, self.spec.state_names)
-            tmp.replace(final)
-            saved.append(final)
-        return saved
+        directory = Path(directory).resolve()
+        if directory not in self._versions:
+            self._versions[directory] = checkpoints.newest_version(directory) + 1
+        version = self._versions[directory]
+        names = self.spec.name, self.spec.state_names
+        return [
+            checkpoints.save_version(directory, name, version, model, *names)
+            for _, model, name in self._models(which)
+        ]
 
     def load(self, directory: Path, which: str = "both") -> list[Path]:
-        """Load checkpoints checked against this task; on any error keep the current models."""
+        """Load checkpoints checked against this task (checkpoints.load); on any refusal,
+        a CheckpointError, the current models are kept."""
         self.learn()
         directory = Path(directory)
         expected = {
@@ -251,11 +256,7 @@ class PilotingAgent:
         models, loaded = {}, []
         for kind, _, name in self._models(which):
             path = directory / name
-            model, meta = checkpoints.load(path, kind, **expected[kind])
-            if meta.get("task") and meta["task"] != self.spec.name:
-                raise ValueError(
-                    f"{path}: trained for task {meta['task']!r}, not {self.spec.name!r}"
-                )
+            model, _ = checkpoints.load(path, kind, self.spec.name, **expected[kind])
             models[kind] = model
             loaded.append(path)
         if "policy" in models:

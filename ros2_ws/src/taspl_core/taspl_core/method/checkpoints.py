@@ -2,12 +2,19 @@
 
 A checkpoint is a plain dict of tensors, numbers and strings, read back with
 `torch.load(weights_only=True)`, so loading never runs pickled code. The
-metadata (kind, dimensions, layer sizes, scales, task name) rebuilds the model
-and refuses one that does not fit the task at hand.
+metadata (format, kind, dimensions, layer sizes, scales, task name) rebuilds
+the model and refuses one that does not fit the task at hand, and every tensor
+must be finite. Any refusal is one `CheckpointError` line naming the file.
+
+Saves never write over an earlier file: `save_version` writes
+policy-0003.pt and points the link policy.pt at it, so the checkpoint a learner
+loaded stays as it was, and non-finite models are never written.
 """
 
 from __future__ import annotations
 
+import pickle
+import re
 from pathlib import Path
 
 import torch
@@ -37,47 +44,125 @@ def _meta(model: Model) -> dict:
     }
 
 
+class CheckpointError(ValueError):
+    """A checkpoint refused (on load or save); the message is one line naming the file."""
+
+
+def _non_finite(state: dict) -> str:
+    """The first tensor of `state` holding NaN or inf ('' if none)."""
+    for key, value in state.items():
+        if torch.is_tensor(value) and value.is_floating_point() and not value.isfinite().all():
+            return key
+    return ""
+
+
 def save(path: str | Path, model: Model, task: str = "", state_names: tuple[str, ...] = ()) -> None:
-    """Write `model` with what is needed to rebuild and check it."""
+    """Write `model` with what is needed to rebuild and check it; a non-finite model is
+    refused before anything is written."""
+    state = model.state_dict()
+    if bad := _non_finite(state):
+        raise CheckpointError(f"{path}: not saved, {bad} holds non-finite values")
     meta = _meta(model) | {"format": FORMAT, "task": task, "state_names": list(state_names)}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"meta": meta, "state_dict": model.state_dict()}, path)
+    torch.save({"meta": meta, "state_dict": state}, path)
 
 
-def load(path: str | Path, kind: str, **expected: int) -> tuple[Model, dict]:
-    """Rebuild a `kind` model ('policy', 'fdm', 'state_action_policy') from `path`.
+_VERSIONED = re.compile(r"-(\d{4,})$")
 
-    Every keyword in `expected` (e.g. obs_dim=4, num_actions=2) must match the
-    checkpoint, or a ValueError says which dimension is wrong.
+
+def newest_version(directory: Path) -> int:
+    """The highest version number of any <stem>-NNNN.pt in `directory` (0 if none)."""
+    found = [_VERSIONED.search(p.stem) for p in Path(directory).glob("*-*.pt")]
+    return max((int(m.group(1)) for m in found if m), default=0)
+
+
+def save_version(
+    directory: Path, name: str, version: int, model: Model, task: str, state_names: tuple[str, ...]
+) -> Path:
+    """Save `model` as <stem>-<version>.pt in `directory` (written, then renamed) and point
+    the link `name` at it; returns the link. A plain file at `name` (copied in, or from
+    an older layout) is first kept under a version number of its own."""
+    directory = Path(directory)
+    link = directory / name
+    target = directory / f"{link.stem}-{version:04d}{link.suffix}"
+    if link.is_file() and not link.is_symlink():
+        kept = max(newest_version(directory), version) + 1
+        link.rename(directory / f"{link.stem}-{kept:04d}{link.suffix}")
+    tmp = target.with_suffix(".tmp")
+    save(tmp, model, task, state_names)
+    tmp.replace(target)
+    tmp_link = link.with_suffix(".link")
+    tmp_link.unlink(missing_ok=True)
+    tmp_link.symlink_to(target.name)
+    tmp_link.replace(link)
+    return link
+
+
+def _read(path: Path) -> dict:
+    try:
+        blob = torch.load(path, weights_only=True, map_location="cpu")
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: no such checkpoint") from None
+    except pickle.UnpicklingError as exc:
+        if "Unsupported global" in str(exc):  # torch's refusal of code, minus its advice
+            raise CheckpointError(f"{path}: holds pickled Python objects; refused") from None
+        raise CheckpointError(f"{path}: unreadable, truncated or not a checkpoint") from None
+    except Exception as exc:  # torch raises RuntimeError, OSError or EOFError on damage
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CheckpointError(
+            f"{path}: unreadable, truncated or not a checkpoint ({reason})"
+        ) from None
+    if not isinstance(blob, dict) or not isinstance(blob.get("meta"), dict):
+        raise CheckpointError(f"{path}: not a taspl_core checkpoint")
+    if not isinstance(blob.get("state_dict"), dict):
+        raise CheckpointError(f"{path}: not a taspl_core checkpoint")
+    return blob
+
+
+def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model, dict]:
+    """Rebuild a `kind` model ('policy', 'fdm', 'state_action_policy') of `task` from `path`.
+
+    The file's format, kind and task, every keyword in `expected` (e.g. obs_dim=4,
+    num_actions=2) and the finiteness of every tensor are required, or a
+    CheckpointError names the file and what is wrong.
     """
-    blob = torch.load(path, weights_only=True, map_location="cpu")
-    if not isinstance(blob, dict) or "meta" not in blob or "state_dict" not in blob:
-        raise ValueError(f"{path}: not a taspl_core checkpoint")
+    blob = _read(Path(path))
     meta, state = blob["meta"], blob["state_dict"]
     if meta.get("format") != FORMAT:
-        raise ValueError(f"{path}: checkpoint format {meta.get('format')}, expected {FORMAT}")
-    if meta["kind"] != kind:
-        raise ValueError(f"{path}: holds a {meta['kind']!r} model, expected {kind!r}")
+        raise CheckpointError(f"{path}: checkpoint format {meta.get('format')}, expected {FORMAT}")
+    if meta.get("kind") != kind:
+        raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} model, expected {kind!r}")
     for key, value in expected.items():
         if meta.get(key) != value:
-            raise ValueError(f"{path}: {key} is {meta.get(key)}, this task needs {value}")
+            raise CheckpointError(f"{path}: {key} is {meta.get(key)}, this task needs {value}")
+    if meta.get("task") != task:
+        raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
+    if bad := _non_finite(state):
+        raise CheckpointError(f"{path}: {bad} holds non-finite values; refused")
     model: Model
-    if kind == "policy":
-        model = TaskPolicy(
-            meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
-        )
-    elif kind == "fdm":
-        model = ForwardModel(
-            meta["state_dim"],
-            meta["num_actions"],
-            meta["hidden"],
-            state["state_scale"].tolist(),
-            state["delta_scale"].tolist(),
-            action_dim=meta["action_dim"],
-        )
-    else:
-        model = StateActionPolicy(
-            meta["state_dim"], meta["num_actions"], meta["hidden"], state["state_scale"].tolist()
-        )
-    model.load_state_dict(state)
+    try:
+        if kind == "policy":
+            model = TaskPolicy(
+                meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
+            )
+        elif kind == "fdm":
+            model = ForwardModel(
+                meta["state_dim"],
+                meta["num_actions"],
+                meta["hidden"],
+                state["state_scale"].tolist(),
+                state["delta_scale"].tolist(),
+                action_dim=meta["action_dim"],
+            )
+        else:
+            model = StateActionPolicy(
+                meta["state_dim"],
+                meta["num_actions"],
+                meta["hidden"],
+                state["state_scale"].tolist(),
+            )
+        model.load_state_dict(state)
+    except (KeyError, RuntimeError, TypeError) as exc:  # metadata and weights disagree
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CheckpointError(f"{path}: weights do not fit the model ({reason})") from None
     return model, meta

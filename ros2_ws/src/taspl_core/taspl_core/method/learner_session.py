@@ -54,6 +54,11 @@ class LearnerSettings:
     )
 
 
+def stamp_key(stamp: Any) -> tuple[int, int]:
+    """A builtin_interfaces/Time as an ordered, hashable key."""
+    return (stamp.sec, stamp.nanosec)
+
+
 def per_dim(spec: TaskSpec, name: str, values: Any) -> tuple[float, ...]:
     """A per-state-dim setting, checked: one positive value per dim of s."""
     out = tuple(float(v) for v in values)
@@ -189,6 +194,36 @@ class FreshCorrection:
         return held[0] if held is not None and now - held[1] <= self.max_age else None
 
 
+class CorrectionMatch:
+    """The correction each state is acted on with: the teacher's stamped like it (lockstep
+    with wait_for_teacher), else the freshest nonzero one (FreshCorrection)."""
+
+    def __init__(self, cfg: LearnerSettings) -> None:
+        self.wait = cfg.wait_for_teacher
+        self.stamped = LockstepPairing()
+        self.fresh = FreshCorrection(cfg.correction_max_age)
+
+    def correction(
+        self, stamp: tuple[int, int], correction: Any, nonzero: bool, now: float
+    ) -> tuple[Any, Any] | None:
+        """(state, correction) to act on now, or None."""
+        if self.wait:
+            return self.stamped.correction(stamp, correction)
+        if nonzero:
+            self.fresh.offer(correction, now)
+        return None
+
+    def state(self, stamp: tuple[int, int], state: Any, now: float) -> tuple[Any, Any] | None:
+        """(state, correction or None) to act on now, or None: wait for the teacher."""
+        if self.wait:
+            return self.stamped.state(stamp, state)
+        return state, self.fresh.take(now)
+
+    def give_up(self) -> Any:
+        """The state waiting for its correction, to act on without one."""
+        return self.stamped.give_up()
+
+
 class LearnerSession:
     """Episodes of the agent on a live robot: a tick per state, log and save at each end."""
 
@@ -233,10 +268,34 @@ class LearnerSession:
         record = self.episode.record()
         self.log.append(record)
         self.agent.end_episode()
-        self.agent.save(self.checkpoint_dir)
+        ok, message = save_models(self.agent, self.checkpoint_dir, "both")
+        if not ok:
+            self.log_line(message)
         self.episode = None
         self.number += 1
         return record
+
+    def describe(self, lockstep: bool) -> list[str]:
+        """What the session will do, for the start-up log: the last line warns when
+        max_episodes (which counts exploration's episodes too) ends before the mode runs."""
+        agent, cfg = self.agent, self.cfg
+        explore = agent.cfg.explore_steps if agent.mode == "explore" else 0
+        explore_episodes = -(-explore // self.max_steps)
+        plan = f"mode {agent.mode}"
+        if explore:
+            plan += f" for {explore} steps ({explore_episodes} episodes), then {cfg.mode}"
+        if cfg.max_episodes:
+            plan += f"; {cfg.max_episodes} episodes in all, exploration's included"
+        lines = [
+            f"learner ready: task {agent.spec.name}, {plan}, "
+            f"{'lockstep' if lockstep else 'real time'}"
+        ]
+        if cfg.max_episodes and explore and cfg.max_episodes <= explore_episodes:
+            lines.append(
+                f"max_episodes {cfg.max_episodes} ends within exploration: no {cfg.mode} "
+                f"episode will run (give at least {explore_episodes + 1})"
+            )
+        return lines
 
     @property
     def finished(self) -> bool:
@@ -272,8 +331,8 @@ def save_models(agent: PilotingAgent, where: Path, which: str) -> tuple[bool, st
     """The ~/save_models service: (success, message)."""
     try:
         paths = agent.save(where, which or "both")
-    except (OSError, ValueError) as exc:
-        return False, f"save failed: {exc}"
+    except (OSError, ValueError) as exc:  # CheckpointError: non-finite models, files kept
+        return False, f"save failed, the files kept as they were: {exc}"
     return True, "saved " + ", ".join(str(x) for x in paths)
 
 
@@ -281,8 +340,8 @@ def load_models(agent: PilotingAgent, where: Path, which: str) -> tuple[bool, st
     """The ~/load_models service: (success, message); on failure the models are kept."""
     try:
         paths = agent.load(where, which or "both")
-    except Exception as exc:  # a corrupt file raises whatever torch raises
-        return False, f"load failed, current models kept: {exc}"
+    except (OSError, ValueError) as exc:  # CheckpointError: one line naming the file
+        return False, f"load refused, current models kept: {exc}"
     return True, "loaded " + ", ".join(str(x) for x in paths)
 
 

@@ -13,9 +13,8 @@ import sys
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from rosbags.rosbag2 import ReaderError
 
-from taspl_core.bags.bag_io import bag_info, make_typestore, recover
+from taspl_core.bags.bag_io import BagError, bag_info, make_typestore, recover
 
 
 def project_typestore():
@@ -48,11 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.bags:
         try:
             print(bag_info(path).format())
-        except (ReaderError, FileNotFoundError) as exc:
-            hint = ""
-            if path.is_dir() and not (path / "metadata.yaml").exists():
-                hint = f"\n  no metadata.yaml: if the recorder was killed, run bag_info --recover {path} OUT"
-            parser.exit(1, f"bag_info: cannot read {path}: {exc}{hint}\n")
+        except BagError as exc:
+            parser.exit(1, f"bag_info: {exc}\n")
     return 0
 
 

@@ -74,6 +74,7 @@ class CartesianController(Node):
             resync_tolerance=p["resync_tolerance_rad"],
             delta_tolerance=p["delta_tolerance_m"],
             lockstep=p["lockstep"],
+            min_interval_s=p["min_step_interval"] * period,
         )
         self.frame_id = p["frame_id"]
         self.counters = dict.fromkeys(
@@ -83,6 +84,7 @@ class CartesianController(Node):
                 "joint_states",
                 "bad_action",
                 "bad_delta",
+                "too_soon",
                 "bad_joint_states",
             ),
             0,

@@ -1,13 +1,17 @@
-"""Asking the simulator to reset, again if no reply comes: a reply sent before the server
-matched this client's reader is lost (a known DDS start-up race)."""
+"""How the learner's next episode starts: the simulator's reset (asked again if no reply
+comes: a reply sent before the server matched this client's reader is lost, a known DDS
+start-up race), or on a real robot a person's call to ~/next_episode."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from rclpy.clock import Clock
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
+from taspl_core.method.learner_session import EpisodeGate, stamp_key
 from taspl_msgs.srv import ResetEpisode
 
 RETRY_S = 3.0
@@ -74,3 +78,52 @@ class ResetRequester:
         self._cancel_retry()
         self._future = None
         self.on_reply(future.result())
+
+
+class EpisodeStarter:
+    """Starts each episode and admits the states that belong to it (`EpisodeGate`):
+    through `reset_service` when one is named, else through ~/next_episode."""
+
+    def __init__(
+        self, node: Node, reset_service: str, clock: Clock, on_state: Callable[[Any], None]
+    ) -> None:
+        self.node, self.on_state = node, on_state
+        self.gate = EpisodeGate()
+        self.reset = None
+        if reset_service:
+            self.reset = ResetRequester(node, reset_service, clock, self._reset_done)
+        node.create_service(Trigger, "~/next_episode", self._on_next_episode)
+
+    def admit(self, msg: Any) -> bool:
+        return self.gate.admit(stamp_key(msg.header.stamp), msg)
+
+    def start_when_matched(self, missing: Callable[[], list[str]], start: Callable) -> None:
+        """Lockstep: hold the simulator's start-up state until `missing()` is empty and
+        the first reset is asked for (`start`); without a reset service, start now."""
+        if self.reset is None:
+            return start()
+        self.gate.close()
+        self.reset.when_matched(missing, start)
+
+    def start(self, number: int, seed: int) -> None:
+        """Episode `number`: reset the simulator with `seed`, or wait for ~/next_episode."""
+        self.gate.close()
+        if self.reset is None:
+            self.node.get_logger().info(f"call ~/next_episode to start episode {number}")
+        else:
+            self.reset.request(seed)
+
+    def _reset_done(self, response: ResetEpisode.Response) -> None:
+        if not response.success:
+            self.node.get_logger().error(f"reset failed: {response.message}")
+            raise SystemExit(1)
+        self._open(stamp_key(response.state.header.stamp))
+
+    def _open(self, stamp: tuple[int, int]) -> None:
+        if (held := self.gate.open(stamp)) is not None:
+            self.on_state(held)
+
+    def _on_next_episode(self, request: Trigger.Request, response: Trigger.Response):
+        self._open((0, 0))
+        response.success, response.message = True, "episode starts"
+        return response

@@ -92,14 +92,18 @@ class CartesianStepper:
         p = self.kin.fk(self.q).position if target is None else np.asarray(target, dtype=float)
         self.target = self.workspace.clamp(p)
 
-    def step(self, delta: np.ndarray) -> StepResult:
-        """Move the target by `delta` (m, world) within the workspace and return the joint command."""
+    def step(self, delta: np.ndarray, elapsed: float | None = None) -> StepResult:
+        """Move the target by `delta` (m, world) within the workspace and return the joint
+        command; `elapsed` (s since the last command, default a full period) scales each
+        joint's budget, so speed is limited per second, not per command."""
         delta = np.asarray(delta, dtype=float)
         if delta.shape != (3,) or not np.all(np.isfinite(delta)):
             raise ValueError(f"a Cartesian step must be 3 finite numbers, got {delta!r}")
         wanted = self.target + delta
         self.target = self.workspace.clamp(wanted)
-        return self._track(clamped=not np.allclose(wanted, self.target))
+        share = 1.0 if elapsed is None else max(0.0, elapsed / self.control_period)
+        share = 1.0 if share > 1.0 - 1e-6 else share  # a period, to the rounding of stamps
+        return self._track(clamped=not np.allclose(wanted, self.target), share=share)
 
     def goto(self, target: np.ndarray) -> StepResult:
         """One speed-limited tick towards an absolute (clamped) target."""
@@ -107,12 +111,12 @@ class CartesianStepper:
         self.target = self.workspace.clamp(wanted)
         return self._track(clamped=not np.allclose(wanted, self.target))
 
-    def _track(self, clamped: bool) -> StepResult:
+    def _track(self, clamped: bool, share: float = 1.0) -> StepResult:
         res = self.ik.solve(
             self.target,
             self.q,
             axis=self.axis,
-            max_delta=self.max_delta,
+            max_delta=self.max_delta if share == 1.0 else self.max_delta * share,
             max_iterations=self.iterations_per_step,
         )
         self.q = res.q

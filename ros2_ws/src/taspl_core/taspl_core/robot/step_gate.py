@@ -31,6 +31,11 @@ class ControllerSettings:
         20.0, "steps per second (Hz): a command moves a joint at most its limit / control_rate"
     )
     speed_scale: float = setting(1.0, "fraction of the joint speed limits a command may use")
+    min_step_interval: float = setting(
+        0.8,
+        "periods: a step sooner than this after the last command is refused (too_soon), so "
+        "a burst after a stall runs at about the control rate",
+    )
     stale_periods: float = setting(
         3.0, "joint states or step commands older than this many periods: hold"
     )
@@ -95,8 +100,13 @@ class StepGate:
         resync_tolerance: float,
         delta_tolerance: float,
         lockstep: bool = False,
+        min_interval_s: float = 0.0,
     ) -> None:
+        """`min_interval_s`: in real time, the least time between two commands (a step
+        sooner is refused), and each command's joint budget is the share of a period since
+        the last one; in lockstep the world advances one period per command."""
         self.stepper = stepper
+        self.min_interval_s = min_interval_s
         self.lockstep = lockstep
         self.actions = np.asarray(actions, dtype=float).reshape(-1, 3)
         self.stale_after_s = stale_after_s
@@ -157,6 +167,12 @@ class StepGate:
                 "bad_delta",
                 f"delta {delta.tolist()} is not action {action}'s {self.actions[action].tolist()}",
             )
+        if not self.lockstep and 0.0 <= t - self._command_time < self.min_interval_s:
+            raise RejectedStep(
+                "too_soon",
+                f"step {1e3 * (t - self._command_time):.0f} ms after the last command "
+                f"(at least {1e3 * self.min_interval_s:.0f} ms)",
+            )
         if not self.state_fresh(t):
             if self._waiting is not None:
                 self.dropped_stale += 1  # superseded by this newer step
@@ -189,9 +205,11 @@ class StepGate:
             self.stepper.reset(self._q)
             self.resyncs += 1
         self._synced = True
+        # In lockstep the world advances one period per command: a full budget each.
+        elapsed = None if self.lockstep or t < self._command_time else t - self._command_time
         self._command_time = t
         self.holding, self.hold_reason = False, ""
-        return self.stepper.step(delta)
+        return self.stepper.step(delta, elapsed)
 
     def _hold(self, reason: str) -> str | None:
         """Hold (restart from the measured joints later); the reason if this is a new hold."""
