@@ -27,6 +27,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+TRUST_ANY = ("-p", "trusted_publishers:=['*']")
+"""For a sim or cartesian_controller that a test drives itself: obey any publisher."""
 
 
 class NodeProcess:

@@ -111,3 +111,72 @@ def test_learner_options_pass_through(tmp_path: Path) -> None:
     assert fast[-1].parameters["control_rate"] == 20.0 and fast[-1].parameters["explore_steps"] == 0
     with pytest.raises(ValueError, match="valid: policy, dynamics, both"):
         GraphOptions(load="everything")
+
+
+def test_user_parameters_come_after_bringups_and_set_comes_last(tmp_path: Path) -> None:
+    from taspl_core.graph.supervisor import node_command
+
+    user = tmp_path / "lab.yaml"
+    user.write_text("/**:\n  ros__parameters:\n    use_sim_time: false\n")
+    opts = GraphOptions(
+        params_file=str(user), set="learner.policy_lr=0.01 sim.mocap_namespace=/vrpn_mocap"
+    )
+    specs = describe_graph(opts, share(tmp_path))
+    learner = specs[-1]
+    assert learner.overrides == {"policy_lr": 0.01} and learner.user_files == (user,)
+    cmd = node_command(learner, Path("/bin/learner"), tmp_path)
+    files = [cmd[i + 1] for i, arg in enumerate(cmd) if arg == "--params-file"]
+    assert files == [
+        str(tmp_path / "taspl_core/config/learner.yaml"),
+        str(tmp_path / "learner.yaml"),
+        str(user),
+        str(tmp_path / "learner.set.yaml"),
+    ]
+    assert yaml.safe_load(Path(files[-1]).read_text()) == {
+        "learner": {"ros__parameters": {"policy_lr": 0.01}}
+    }
+    sim = next(s for s in specs if s.name == "sim")
+    assert sim.overrides == {"mocap_namespace": "/vrpn_mocap"}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"set": "learner"}, "write node.param=value"),
+        ({"set": "learner.x=[1"}, "is not a YAML value"),
+        ({"params_file": "/no/such.yaml"}, "no such file"),
+    ],
+)
+def test_bad_user_parameters_are_one_clear_error(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        GraphOptions(**kwargs)
+
+
+def test_set_and_nodes_name_nodes_of_the_graph_and_nodes_picks_a_host_s_share(
+    tmp_path: Path,
+) -> None:
+    with pytest.raises(ValueError, match="unknown node in set 'recorder'; valid: sim, tracker"):
+        describe_graph(GraphOptions(set="recorder.output=x"), share(tmp_path))
+    robot_host = describe_graph(
+        GraphOptions(nodes="sim,tracker,cartesian_controller"), share(tmp_path)
+    )
+    assert [s.name for s in robot_host] == ["sim", "tracker", "cartesian_controller"]
+    with pytest.raises(ValueError, match="unknown node 'learnr'"):
+        describe_graph(GraphOptions(nodes="learnr"), share(tmp_path))
+
+
+def test_discovery_stays_on_this_host_unless_told() -> None:
+    from taspl_core.graph.description import discovery_range
+
+    assert discovery_range(GraphOptions(), {}) == "LOCALHOST"
+    assert discovery_range(GraphOptions(), {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}) == "SUBNET"
+    assert discovery_range(GraphOptions(network=True), {}) == "SUBNET"
+
+
+def test_unknown_set_parameters_are_named(tmp_path: Path) -> None:
+    from taspl_core.graph.description import unknown_overrides
+
+    specs = describe_graph(GraphOptions(set="learner.policy_lrr=1"), share(tmp_path))
+    assert unknown_overrides(specs, lambda spec: {"policy_lr"}) == (
+        "learner has no parameter 'policy_lrr' (see learner --help)"
+    )

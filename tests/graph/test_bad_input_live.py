@@ -43,6 +43,9 @@ def test_bad_input_in_a_live_graph(graph, tmp_path) -> None:
             *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
             *("--lockstep", "false", "--explore-steps", "0"),
             *("--checkpoint-dir", str(tmp_path / "ckpt")),
+            # This test injects bad steps and joint commands itself: obey any publisher.
+            *("--set", "cartesian_controller.trusted_publishers=['*']"),
+            "sim.trusted_publishers=['*']",
         ],
         name="bringup",
     )
@@ -127,3 +130,68 @@ def _children(pid: int) -> list[int]:
 def _cmdline(pid: int) -> str:
     with open(f"/proc/{pid}/cmdline", "rb") as f:
         return f.read().replace(b"\0", b" ").decode()
+
+
+def _speeds(joint_states: list[JointState]) -> np.ndarray:
+    """Each joint's fastest motion between successive joint states, rad/s of sim time."""
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in joint_states])
+    q = np.array([m.position for m in joint_states])
+    keep = np.diff(t) > 1e-6
+    return (np.abs(np.diff(q, axis=0))[keep] / np.diff(t)[keep, None]).max(axis=0)
+
+
+def test_a_stray_publisher_in_a_live_graph_moves_no_joint(graph, tmp_path) -> None:
+    """A script on the graph's domain sends joint commands one radian off and steps at
+    100 Hz (as the probes that moved A1 at 7x its limit did): while it publishes, the sim
+    and the controller obey no one and the arm holds; when it goes, the loop goes on."""
+    from taspl_core.robot import IiwaKinematics
+
+    bringup = graph.spawn(
+        [
+            "bringup",
+            *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
+            *("--lockstep", "false", "--explore-steps", "0"),
+            *("--checkpoint-dir", str(tmp_path / "ckpt")),
+        ],
+        name="bringup",
+    )
+    with (
+        graph.subscription(LearnerStatus, "/taspl/status") as status,
+        graph.subscription(DiagnosticArray, "/diagnostics") as diagnostics,
+        graph.subscription(UInt32, "/sim/rejected_commands") as sim_rejected,
+        graph.subscription(JointState, "/joint_states", qos_profile_sensor_data) as joint_states,
+        graph.subscription(Float64MultiArray, "/forward_position_controller/commands") as sent,
+    ):
+        graph.wait_until(lambda: len(status) > 5, 90, "the learner acting in real time")
+        joints = graph.publisher(Float64MultiArray, "/forward_position_controller/commands")
+        steps = graph.publisher(StepCommand, "/taspl/step")
+        graph.wait_for_subscribers(joints)
+        graph.wait_for_subscribers(steps)
+        q0 = np.array(joint_states[-1].position)
+        first = len(joint_states)
+        for _ in range(150):  # 1.5 s at 100 Hz
+            joints.publish(Float64MultiArray(data=[q0[0] + 1.0, *q0[1:]]))
+            steps.publish(StepCommand(action=4, delta=Vector3(z=0.02)))
+            time.sleep(0.01)
+        during = joint_states[first:]
+
+        def untrusted() -> int:
+            return int(_diag(diagnostics, "cartesian_controller").get("untrusted", 0))
+
+        graph.wait_until(lambda: untrusted() > 100, 10, "the controller refusing the steps")
+        assert sim_rejected and sim_rejected[-1].data > 100
+        with graph._lock:
+            graph.node.destroy_publisher(joints)
+            graph.node.destroy_publisher(steps)
+        graph.wait_until(
+            lambda: "trusted publishers only again" in bringup.log(), 20, "the strays gone"
+        )
+        before = len(sent)
+        graph.wait_until(lambda: len(sent) > before + 3, 20, "the controller commanding again")
+    limits = IiwaKinematics().speed_limits
+    assert np.all(_speeds(during) <= limits), np.degrees(_speeds(during))
+    assert np.abs(np.array(during[-1].position) - q0).max() < 0.02  # the arm held
+    log = bringup.log()
+    assert "holding: /forward_position_controller/commands has publishers this node" in log
+    assert "holding: /taspl/step has publishers this node does not trust" in log
+    assert bringup.stop() == 0, log[-4000:]

@@ -15,6 +15,7 @@ from taspl_core.robot import CartesianStepper
 from taspl_msgs.msg import TaskState
 from taspl_msgs.srv import ResetEpisode, SetVariant
 from taspl_sim.tasks.registry import make_task
+from tests.rosgraph import TRUST_ANY
 
 pytestmark = pytest.mark.graph
 
@@ -57,7 +58,7 @@ class Loop:
 
 def _spawn(graph, task: str, **extra: str):
     args = [f"task:={task}", *(f"{k}:={v}" for k, v in extra.items())]
-    sim = graph.spawn(["sim", "--ros-args", *[x for a in args for x in ("-p", a)]])
+    sim = graph.spawn(["sim", "--ros-args", *TRUST_ANY, *[x for a in args for x in ("-p", a)]])
     tracker = graph.spawn(["tracker", "--ros-args", "-p", f"task:={task}"])
     sim.wait_for_log("sim ")
     tracker.wait_for_log("tracking")
@@ -144,9 +145,10 @@ def test_bad_commands_are_rejected_counted_and_never_applied(graph) -> None:
         graph.wait_for_subscribers(pub)
         q = list(joints[-1].position)
         bad = [q[:6], [*q[:6], float("nan")], [*q[:6], float("inf")], [*q[:6], 3.2], [9.0] * 7]
+        bad.append([q[0] + 1.0, *q[1:]])  # within the limits, but 20 rad/s for one period
         for data in bad:
             pub.publish(Float64MultiArray(data=data))
-        graph.wait_until(lambda: rejected and rejected[-1].data == len(bad), 20, "5 rejections")
+        graph.wait_until(lambda: rejected and rejected[-1].data == len(bad), 20, "6 rejections")
 
         def times() -> set[int]:
             return {c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clock}
@@ -155,8 +157,46 @@ def test_bad_commands_are_rejected_counted_and_never_applied(graph) -> None:
         pub.publish(Float64MultiArray(data=q))
         graph.wait_until(lambda: len(times()) == 2, 20, "a good command to advance")
     assert times() == {0, 50_000_000}
-    assert sim.log().count("rejected joint command") < len(bad)
+    assert sim.log().count("rejected joint command") == 1  # one line for a run of refusals
     assert sim.alive()
+
+
+def _max_speed(joints: list) -> np.ndarray:
+    """Each joint's fastest motion between successive /joint_states, rad/s of sim time."""
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in joints])
+    q = np.array([m.position for m in joints])
+    keep = np.diff(t) > 0
+    return (np.abs(np.diff(q, axis=0))[keep] / np.diff(t)[keep, None]).max(axis=0)
+
+
+def test_a_stray_publisher_moves_no_joint_faster_than_its_limit(graph) -> None:
+    """Real time, as a second script on the domain would: A1 one radian off, at 100 Hz,
+    then a ramp at 5 rad/s; the sim's command guard refuses both and the arm holds."""
+    from taspl_core.robot import IiwaKinematics
+
+    sim = graph.spawn(["sim", "--ros-args", *TRUST_ANY, "-p", "mode:=realtime"])
+    sim.wait_for_log("realtime mode")
+    pub = graph.publisher(Float64MultiArray, CMD, COMMANDS)
+    with (
+        graph.subscription(JointState, "/joint_states", qos_profile_sensor_data) as joints,
+        graph.subscription(UInt32, "/sim/rejected_commands") as rejected,
+    ):
+        graph.wait_until(lambda: len(joints) > 2, 20, "joint states")
+        graph.wait_for_subscribers(pub)
+        q0 = np.array(joints[-1].position)
+        for k in range(100):  # 1 s at 100 Hz
+            offset = 1.0 if k < 50 else 0.05 * (k - 49)
+            pub.publish(Float64MultiArray(data=[q0[0] + offset, *q0[1:]]))
+            time.sleep(0.01)
+        graph.wait_until(lambda: rejected and rejected[-1].data >= 90, 10, "the refusals")
+        time.sleep(0.3)
+        seen = list(joints)
+    limits = IiwaKinematics().speed_limits
+    assert np.all(_max_speed(seen) <= limits), np.degrees(_max_speed(seen))
+    # Held, but for one command within a period's budget (the ramp's first): < 0.1 rad of the
+    # 1 rad jump and the 2.5 rad ramp asked for.
+    assert abs(seen[-1].position[0] - q0[0]) < 0.1
+    assert sim.log().count("rejected joint command") == 2 and sim.alive()  # a run each
 
 
 def test_a_late_volatile_subscriber_still_gets_joint_states(graph) -> None:

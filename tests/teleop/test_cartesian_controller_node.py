@@ -16,6 +16,7 @@ from taspl_core.robot import JOINT_NAMES, IiwaKinematics
 from taspl_msgs.msg import StepCommand, TaskState
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
+from tests.rosgraph import TRUST_ANY
 from tests.teleop.helpers import LOCKSTEP, counter, send_counted, status, wait_status
 
 pytestmark = pytest.mark.graph
@@ -85,6 +86,7 @@ def test_steps_move_the_simulated_tool_clamp_refuse_and_hold(graph) -> None:
         [
             "cartesian_controller",
             "--ros-args",
+            *TRUST_ANY,
             "-p",
             "lockstep:=false",
             "-p",

@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 from taspl_core.robot import JOINT_NAMES, IiwaKinematics
 from taspl_msgs.msg import StepCommand
 from taspl_sim.tasks.registry import make_task
+from tests.rosgraph import TRUST_ANY
 from tests.teleop.helpers import LOCKSTEP
 
 pytestmark = pytest.mark.graph
@@ -31,7 +32,9 @@ def test_steps_through_the_sim_move_its_tool_and_stop_at_the_workspace(graph) ->
     ):
         sim = graph.spawn(["sim", "--ros-args", "-p", "task:=car_balance", "-p", "seed:=0"])
         sim.wait_for_log("lockstep mode")
-        ctl = graph.spawn(["cartesian_controller", "--ros-args", "-p", "use_sim_time:=true"])
+        ctl = graph.spawn(
+            ["cartesian_controller", "--ros-args", *TRUST_ANY, "-p", "use_sim_time:=true"]
+        )
         ctl.wait_for_log("cartesian controller for car_balance")
         steps = graph.publisher(StepCommand, "/taspl/step")
         graph.wait_for_subscribers(steps)

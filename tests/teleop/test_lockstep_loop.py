@@ -15,6 +15,7 @@ from geometry_msgs.msg import Vector3
 
 from taspl_msgs.msg import Correction, StepCommand, TaskState
 from taspl_sim.tasks.registry import make_task
+from tests.rosgraph import TRUST_ANY
 from tests.teleop.helpers import LOCKSTEP
 
 pytestmark = pytest.mark.graph
@@ -36,7 +37,7 @@ def test_every_state_answered_once_and_the_loop_runs(graph) -> None:
         procs = [
             graph.spawn(["sim", "--ros-args", "-p", "task:=car_balance", "-p", "seed:=3"]),
             graph.spawn(["tracker", "--ros-args", *sim_time]),
-            graph.spawn(["cartesian_controller", "--ros-args", *sim_time]),
+            graph.spawn(["cartesian_controller", "--ros-args", *sim_time, *TRUST_ANY]),
             graph.spawn(["oracle", "--ros-args", *sim_time, "-p", "seed:=1", "-p", "p0:=1.0"]),
         ]
         steps = graph.publisher(StepCommand, "/taspl/step")

@@ -6,22 +6,24 @@ keyboard teacher needs a terminal of its own, so it is not launched here:
 run `ros2 run taspl_teleop keyboard` in another terminal.
 """
 
+import os
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from taspl_core.graph.description import GraphOptions, describe_graph
+from taspl_core.graph.description import DISCOVERY, GraphOptions, describe_graph, discovery_range
 from taspl_core.robot.task_registry import make_task
 
 
 def _nodes(context):
     values = {name: LaunchConfiguration(name).perform(context) for name in GraphOptions.names()}
     opts = GraphOptions.from_strings(values)
-    actions = []
+    environ = dict(os.environ)
+    actions = [SetEnvironmentVariable(DISCOVERY, discovery_range(opts, environ))]
     share = lambda pkg: Path(get_package_share_directory(pkg))  # noqa: E731
     for spec in describe_graph(opts, share, make_task(opts.task).control_rate):
         if spec.interactive:
@@ -35,7 +37,12 @@ def _nodes(context):
                 executable=spec.executable,
                 name=spec.name,
                 arguments=list(spec.arguments),
-                parameters=[*(str(f) for f in spec.param_files), spec.parameters],
+                parameters=[
+                    *(str(f) for f in spec.param_files),
+                    spec.parameters,
+                    *(str(f) for f in spec.user_files),
+                    spec.overrides,
+                ],
                 output="screen",
             )
         )

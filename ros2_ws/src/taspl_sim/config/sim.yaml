@@ -13,4 +13,5 @@ sim:
     episode_s: 0.0               # 0: the task's own episode length (car 50 s, puck 40 s)
     viewer: false                # open the MuJoCo viewer (needs a display)
     command_topic: /forward_position_controller/commands
+    trusted_publishers: [cartesian_controller]  # '*' for any; see docs/safety.md
     idle_republish_s: 1.0        # lockstep: repeat joint states and /clock while no command comes

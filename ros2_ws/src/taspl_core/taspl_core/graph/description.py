@@ -10,11 +10,13 @@ Two things read it: the `bringup` command of the pip set-up (through
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from taspl_core.method.settings import setting
 
 TASKS = ("car_balance", "object_pulling")
 VARIANTS = {
@@ -30,27 +32,42 @@ ROBOTS = ("sim", "real")
 class GraphOptions:
     """Everything that changes the graph; each default is the demo's."""
 
-    task: str = "car_balance"
-    variant: str = "nominal"
-    teacher: str = "oracle"
-    mode: str = "teach"
-    robot: str = "sim"
-    lockstep: bool = True
-    record: bool = False
-    bag: str = ""
-    seed: int = 0
-    control_rate: float = 0.0
-    """Hz; 0 takes the task's own (its `control_rate`)."""
-    checkpoint_dir: str = "checkpoints"
-    load: str = ""
-    """Models to load from checkpoint_dir at start: policy, dynamics, both, or '' for none."""
-    episodes: int = 0
-    """The learner stops the graph after this many episodes, exploration's included (its
-    start-up line says how many explore); 0 runs until Ctrl-C."""
-    explore_steps: int = -1
-    """Random steps that seed f before `mode` starts; -1 keeps the learner's configured N_e."""
-    viewer: bool = False
-    """Open the MuJoCo viewer (needs a display); its keys reach the keyboard teacher."""
+    task: str = setting("car_balance", f"the task: {', '.join(TASKS)}")
+    variant: str = setting(
+        "nominal", "the task's variant (car: push, pivot_moved; puck: long_string)"
+    )
+    teacher: str = setting("oracle", f"who corrects: {', '.join(TEACHERS)}")
+    mode: str = setting("teach", f"the learner's mode after exploring: {', '.join(MODES)}")
+    robot: str = setting("sim", "sim (MuJoCo) or real (your drivers publish the same topics)")
+    lockstep: bool = setting(True, "the simulator waits for each command (repeatable runs)")
+    record: bool = setting(False, "record every topic of the loop to a bag")
+    bag: str = setting("", "the bag's folder ('': bags/taspl_<date>_<time>)")
+    seed: int = setting(0, "seeds the learner, the teacher and the simulator's starts")
+    control_rate: float = setting(0.0, "Hz; 0 takes the task's own")
+    checkpoint_dir: str = setting("checkpoints", "where policy.pt, dynamics.pt, episodes.csv go")
+    load: str = setting("", "models to load from checkpoint_dir at start: policy, dynamics, both")
+    episodes: int = setting(
+        0, "stop after this many episodes, exploration's included (0: until Ctrl-C)"
+    )
+    explore_steps: int = setting(-1, "random steps that seed f first; -1: the learner's N_e")
+    viewer: bool = setting(False, "open the MuJoCo viewer (needs a display)")
+    network: bool = setting(
+        False, "discover nodes on other hosts too (SUBNET); false keeps the graph on this host"
+    )
+    params_file: str = setting(
+        "", "a ROS 2 parameters file for any node (keys: node names or /**), after bringup's"
+    )
+    set: str = setting(
+        "", "overrides, applied last: node.param=value (value in YAML: 0.01, true, [a,b])"
+    )
+    nodes: str = setting(
+        "", "start only these nodes (comma-separated, e.g. sim,tracker,cartesian_controller)"
+    )
+
+    @classmethod
+    def helps(cls) -> dict[str, str]:
+        """Each option's one line of why (its dataclass field's)."""
+        return {f.name: f.metadata["why"] for f in fields(cls)}
 
     def __post_init__(self) -> None:
         _choose("task", self.task, TASKS)
@@ -66,6 +83,23 @@ class GraphOptions:
             )
         if self.load not in ("", "policy", "dynamics", "both"):
             raise ValueError(f"unknown load {self.load!r}; valid: policy, dynamics, both or ''")
+        if self.params_file and not Path(self.params_file).is_file():
+            raise ValueError(f"params_file {self.params_file}: no such file")
+        self.overrides()  # says which entry is malformed
+
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """`set` as {node: {param: value}}."""
+        out: dict[str, dict[str, Any]] = {}
+        for entry in self.set.split():
+            target, eq, text = entry.partition("=")
+            node, dot, param = target.partition(".")
+            if not (eq and dot and node and param):
+                raise ValueError(f"set entry {entry!r}: write node.param=value")
+            try:
+                out.setdefault(node, {})[param] = yaml.safe_load(text) if text else ""
+            except yaml.YAMLError:
+                raise ValueError(f"set entry {entry!r}: {text!r} is not a YAML value") from None
+        return out
 
     @classmethod
     def names(cls) -> list[str]:
@@ -110,6 +144,10 @@ class NodeSpec:
     param_files: tuple[Path, ...] = ()
     interactive: bool = False
     arguments: tuple[str, ...] = ()
+    user_files: tuple[Path, ...] = ()
+    """The user's parameter files (`params_file`): after `parameters`, before `overrides`."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """The user's `set` values for this node: applied last."""
 
 
 def describe_graph(
@@ -191,7 +229,48 @@ def describe_graph(
     if opts.explore_steps >= 0:
         learner["explore_steps"] = opts.explore_steps
     specs.append(node("taspl_core", "learner", learner))
-    return specs
+    return _select(_with_user_parameters(specs, opts), opts.nodes)
+
+
+def _with_user_parameters(specs: list[NodeSpec], opts: GraphOptions) -> list[NodeSpec]:
+    """The user's `params_file` and `set` on top of each node's parameters."""
+    overrides = opts.overrides()
+    names = [spec.name for spec in specs]
+    for node in overrides:
+        _choose("node in set", node, tuple(names))
+    user = (Path(opts.params_file).resolve(),) if opts.params_file else ()
+    return [
+        replace(spec, user_files=user, overrides=overrides.get(spec.name, {})) for spec in specs
+    ]
+
+
+def _select(specs: list[NodeSpec], nodes: str) -> list[NodeSpec]:
+    if not nodes:
+        return specs
+    wanted = nodes.split(",")
+    for name in wanted:
+        _choose("node", name, tuple(spec.name for spec in specs))
+    return [spec for spec in specs if spec.name in wanted]
+
+
+DISCOVERY = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+
+
+def discovery_range(opts: GraphOptions, environ: dict[str, str]) -> str:
+    """The graph's ROS_AUTOMATIC_DISCOVERY_RANGE: SUBNET with `network`, else the one the
+    environment sets, else LOCALHOST (a stray graph on the LAN can neither see nor move it)."""
+    if opts.network:
+        return "SUBNET"
+    return environ.get(DISCOVERY) or "LOCALHOST"
+
+
+def unknown_overrides(specs: list[NodeSpec], declared: Callable[[NodeSpec], set[str]]) -> str:
+    """The first `set` entry naming a parameter its node does not declare ('' if none):
+    ROS would ignore it without a word. `declared(spec)`: the node's parameter names."""
+    for spec in specs:
+        if unknown := sorted(set(spec.overrides) - declared(spec) - {"use_sim_time"}):
+            return f"{spec.name} has no parameter {unknown[0]!r} (see {spec.executable} --help)"
+    return ""
 
 
 def params_yaml(node_name: str, parameters: dict[str, Any]) -> str:

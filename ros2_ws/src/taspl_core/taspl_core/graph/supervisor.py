@@ -32,14 +32,21 @@ class Running:
 
 
 def node_command(spec: NodeSpec, executable: Path, params_dir: Path) -> list[str]:
-    """The command line `ros2 run` would build: files first, then the overrides."""
+    """The command line `ros2 run` would build: the package's files, bringup's settings,
+    the user's files, the user's `set` values (later ones win)."""
     cmd = [str(executable), *spec.arguments, "--ros-args", "-r", f"__node:={spec.name}"]
     for path in spec.param_files:
         cmd += ["--params-file", str(path)]
     if spec.parameters:
-        override = params_dir / f"{spec.name}.yaml"
-        override.write_text(params_yaml(spec.name, spec.parameters))
-        cmd += ["--params-file", str(override)]
+        derived = params_dir / f"{spec.name}.yaml"
+        derived.write_text(params_yaml(spec.name, spec.parameters))
+        cmd += ["--params-file", str(derived)]
+    for path in spec.user_files:
+        cmd += ["--params-file", str(path)]
+    if spec.overrides:
+        overrides = params_dir / f"{spec.name}.set.yaml"
+        overrides.write_text(params_yaml(spec.name, spec.overrides))
+        cmd += ["--params-file", str(overrides)]
     return cmd
 
 

@@ -12,7 +12,11 @@ Cartesian controller (fzi cartesian_motion_controller's target_frame).
 One command per step command and none otherwise - so a simulator in
 lockstep advances exactly once per step. Safety, in `taspl_core.robot.step_gate.StepGate`
 (no ROS, unit-tested): a step with an action index outside the task's set, a
-non-finite delta or a delta that is not the action's, is refused; no
+non-finite delta or a delta that is not the action's, is refused, and so is
+every step while a node not in `trusted_publishers` publishes on the step topic
+(taspl_core.robot.publisher_trust); in real time a step sooner than
+`min_step_interval` periods after the last is refused and each command's joint
+budget is the share of a period since the last one (speed per second); no
 command is computed from joint states older than `stale_periods` control
 periods (a step that finds them so waits that long for fresh ones, then is
 dropped); without step commands or fresh joint states the controller holds
@@ -48,6 +52,7 @@ from std_msgs.msg import Float64MultiArray
 
 from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_settings, spin_node
+from taspl_core.nodes.trusted_topic import TrustedTopic
 from taspl_core.robot import CartesianStepper, StepResult
 from taspl_core.robot.step_gate import ControllerSettings, RejectedStep, StepGate, task_geometry
 from taspl_msgs.msg import StepCommand
@@ -108,6 +113,7 @@ class CartesianController(Node):
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible),
         )
         self.create_subscription(StepCommand, p["step_topic"], self._on_step, RELIABLE)
+        self._trusted = TrustedTopic(self, p["step_topic"], p["trusted_publishers"])
         # Wall-clock timer: the status keeps coming while a lockstep simulator's clock waits.
         self.create_timer(
             p["status_period_s"], self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -156,6 +162,8 @@ class CartesianController(Node):
             self._send(result, start, self._waiting_stamp)
 
     def _on_step(self, msg: StepCommand) -> None:
+        if self._trusted.refusal():
+            return
         delta = np.array([msg.delta.x, msg.delta.y, msg.delta.z])
         start = time.perf_counter()
         try:
@@ -205,6 +213,7 @@ class CartesianController(Node):
             "hold_reason": self.gate.hold_reason,
             "resyncs": self.gate.resyncs,
             "stale_state": self.gate.dropped_stale,
+            "untrusted": self._trusted.refused,
         }
         if self.compute_s:
             values["compute_ms_median"] = f"{1e3 * float(np.median(self.compute_s)):.3f}"

@@ -44,6 +44,10 @@ class ControllerSettings:
     )
     delta_tolerance_m: float = setting(1e-6, "a step's delta may differ from its action's by this")
     step_topic: str = setting("/taspl/step", "StepCommand input")
+    trusted_publishers: tuple[str, ...] = setting(
+        ("learner",),
+        "nodes whose steps move the arm ('*': any); while another publishes, all are refused",
+    )
     joint_states_topic: str = setting(
         "/joint_states", "JointState input (/lbr/joint_states for lbr_fri_ros2_stack)"
     )

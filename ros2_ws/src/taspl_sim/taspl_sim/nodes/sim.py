@@ -8,9 +8,12 @@ transient-local, so the loop is deterministic and nothing is dropped.
 Real-time mode steps with the wall clock (times `real_time_factor`) and
 publishes with sensor-data QoS. Stamps are simulated time in both modes.
 
-A command of the wrong length, with NaN/inf or beyond the joint limits is
-rejected: one rate-limited log line, a counter on ~/rejected_commands, and
-it is never applied (in lockstep the world does not advance).
+A command of the wrong length, with NaN/inf, beyond the joint limits or
+implying a joint speed over the URDF limits (the real driver's command guard,
+`TaskWorld.command_is_valid`), or any command while a node not in
+`trusted_publishers` publishes on the command topic, is rejected: one log line per run of refusals, a
+counter on ~/rejected_commands, and it is never applied: the arm holds (in
+lockstep the world does not advance).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, Int32, UInt32
 
 from taspl_core.nodes.node_main import spin_node
+from taspl_core.nodes.trusted_topic import TrustedTopic
 from taspl_core.robot import JOINT_NAMES
 from taspl_msgs.msg import TaskState
 from taspl_msgs.srv import ResetEpisode, SetVariant
@@ -52,6 +56,8 @@ PARAMETERS = {
     "episode_s": "episode length in simulated seconds; 0 keeps the task's own",
     "viewer": "open the MuJoCo viewer when a display exists",
     "command_topic": "joint position commands (Float64MultiArray, one per joint)",
+    "trusted_publishers": "nodes whose joint commands move the arm ('*': any); while "
+    "another publishes on command_topic, every command is refused and the arm holds",
     "idle_republish_s": "lockstep: re-send the latest joint states and /clock after this many "
     "wall seconds without a command (for late volatile subscribers); 0 = never",
 }
@@ -70,6 +76,7 @@ class Sim(Node):
         self.lockstep = p["mode"] == "lockstep"
         self.rng = np.random.default_rng(int(p["seed"]))
         self.rejected = 0
+        self._accepted_since_rejection = True
         self.handled = 0
         self.handling_s = 0.0
         self.handling_cpu_s = 0.0
@@ -92,6 +99,7 @@ class Sim(Node):
         self.create_subscription(
             Float64MultiArray, p["command_topic"], self._on_command, COMMAND_QOS
         )
+        self._trusted = TrustedTopic(self, p["command_topic"], p["trusted_publishers"])
         self.create_service(ResetEpisode, "~/reset", self._on_reset)
         self.create_service(SetVariant, "~/set_variant", self._on_set_variant)
         self._reset(-1)
@@ -141,16 +149,20 @@ class Sim(Node):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         q = np.asarray(msg.data, dtype=float)
-        why = self.world.command_is_valid(q)
+        now = None if self.lockstep else self.world.time
+        why = self._trusted.refusal() or self.world.command_is_valid(q, now)
         if why is not None:
             self.rejected += 1
-            self.get_logger().warn(
-                f"rejected joint command ({why}); {self.rejected} rejected so far",
-                throttle_duration_sec=2.0,
-            )
+            if self._accepted_since_rejection:  # one line per run of refusals
+                self.get_logger().warn(
+                    f"rejected joint command ({why}); the arm holds; "
+                    f"{self.rejected} rejected so far"
+                )
+            self._accepted_since_rejection = False
             self.rejected_pub.publish(UInt32(data=self.rejected))
             return
-        self.world.apply(q)
+        self._accepted_since_rejection = True
+        self.world.apply(q, now)
         if self.lockstep:
             self._last_command = time.monotonic()
             t0, c0 = time.perf_counter(), time.thread_time()

@@ -17,6 +17,10 @@ import numpy as np
 from taspl_core.robot import JOINT_NAMES, NOMINAL_Q, CartesianStepper
 from taspl_sim.tasks.base import RobotTask
 
+SPEED_MARGIN = 0.1
+"""The command guard allows 10 % over the joint speed limits: the controller's own budget
+(speed_limits x speed_scale per period) passes with rounding and clock jitter to spare."""
+
 
 class TaskWorld:
     """One task's physics at `model.opt.timestep`, advanced a control period at a time."""
@@ -35,6 +39,9 @@ class TaskWorld:
         self.ee_site = int(self.model.site("ee").id)
         self.lower = self.stepper.kin.lower
         self.upper = self.stepper.kin.upper
+        self.speed_limits = self.stepper.kin.speed_limits
+        self._command = NOMINAL_Q.copy()  # the guard's reference: the last command applied
+        self._command_time: float | None = None
 
     @property
     def time(self) -> float:
@@ -49,6 +56,7 @@ class TaskWorld:
         tool = self.task.start(rng, self.model, self.data)
         q = self._place_arm(self.data, tool, NOMINAL_Q)
         self.stepper.reset(q)
+        self._command, self._command_time = q.copy(), None
         mujoco.mj_forward(self.model, self.data)
         return self.state()
 
@@ -73,8 +81,17 @@ class TaskWorld:
     def joint_velocities(self) -> np.ndarray:
         return self.data.qvel[self.arm_dof].copy()
 
-    def command_is_valid(self, q: np.ndarray) -> str | None:
-        """None if q is a usable joint command, else why not."""
+    def command_is_valid(self, q: np.ndarray, now: float | None = None) -> str | None:
+        """None if q is a usable joint command, else why not: the real driver's command
+        guard (lbr_fri_ros2_stack: position limits, and the joint speed a command implies
+        against the URDF limits), so a stray publisher cannot move the simulated arm faster
+        than the real one would let it.
+
+        A command may move each joint by at most its speed limit for a control period
+        (+SPEED_MARGIN) from the last command or from where the joint is; `now` (the
+        simulated time it arrived, real-time mode) scales that to the time since the last
+        command. In lockstep (`now` None) each command is one period of the world.
+        """
         q = np.asarray(q, dtype=float)
         if q.shape != (len(JOINT_NAMES),):
             return f"expected {len(JOINT_NAMES)} joint positions, got {q.size}"
@@ -82,11 +99,22 @@ class TaskWorld:
             return "NaN or inf in the joint command"
         if np.any(q < self.lower) or np.any(q > self.upper):
             return "joint command beyond the joint limits"
+        dt = self.control_period
+        if now is not None and self._command_time is not None:
+            dt = min(dt, max(now - self._command_time, 0.0))
+        step = np.minimum(np.abs(q - self._command), np.abs(q - self.joint_positions()))
+        allowed = self.speed_limits * dt * (1.0 + SPEED_MARGIN) + 1e-9
+        if np.any(step > allowed):
+            i = int(np.argmax(step / allowed))
+            speed = np.degrees(step[i] / max(dt, 1e-9))
+            limit = np.degrees(self.speed_limits[i])
+            return f"{JOINT_NAMES[i]} at {speed:.0f} deg/s, over its {limit:.0f} deg/s limit"
         return None
 
-    def apply(self, q: np.ndarray) -> None:
+    def apply(self, q: np.ndarray, now: float | None = None) -> None:
         """Set the servos' targets; callers validate first (command_is_valid)."""
         self.data.ctrl[:] = q
+        self._command, self._command_time = np.asarray(q, dtype=float).copy(), now
 
     def advance(
         self,
