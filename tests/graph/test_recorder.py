@@ -100,3 +100,45 @@ def test_bag_cut_by_sigkill_is_recovered(graph, tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     xs = [m.s[0] for _, _, m in read_messages([fixed], ["/taspl/state"], project_typestore())]
     assert xs == [float(i) for i in range(400)]
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 2 MB tmpfs of the test's own (root in CI); skipped, with the reason, where no
+    tmpfs can be mounted."""
+    where = tmp_path / "small_disk"
+    where.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(where)],
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    yield where
+    subprocess.run(["umount", "-l", str(where)], check=False)
+
+
+def test_a_full_disk_ends_the_teaching_run_with_a_whole_bag_and_one_line(
+    graph, tmp_path: Path, small_disk: Path
+) -> None:
+    bag = small_disk / "bag"
+    run = graph.spawn(
+        [
+            "bringup",
+            *("--task", "car_balance", "--teacher", "oracle", "--episodes", "20"),
+            *("--record", "true", "--bag", str(bag), "--checkpoint-dir", str(tmp_path / "ck")),
+        ],
+        name="bringup",
+    )
+    assert run.popen.wait(180) != 0
+    log = run.log()
+    assert "recording stopped: disk nearly full under" in log, log[-3000:]
+    assert "recorder died with status 1; stopping the whole graph" in log
+    assert "Traceback" not in log and "Errno 28" not in log
+    assert (bag / "metadata.yaml").exists()
+    info = bag_info(bag)  # a whole bag: no --recover needed
+    assert info.message_count > 1000 and info.size_bytes < 2e6
+    states = list(read_messages([bag], ["/taspl/state"], project_typestore()))
+    assert len(states) > 10
+    assert (tmp_path / "ck" / "policy.pt").exists()  # the learner stopped cleanly and saved

@@ -8,6 +8,7 @@ Jazzy machine that has taspl_msgs built.
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -24,6 +25,12 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 BAG_VERSION = 9
+CHUNK_BYTES = 2**20
+"""rosbags keeps up to this much of a bag in memory before it writes a chunk."""
+INDEX_BYTES = 2**18
+"""Room kept for a bag's summary and metadata.yaml, so closing it always fits."""
+CHECK_EVERY_BYTES = 2**15
+"""The free space is looked at again after this much more data."""
 
 
 def make_typestore(package_shares: Iterable[Path] = ()) -> Typestore:
@@ -39,16 +46,54 @@ def make_typestore(package_shares: Iterable[Path] = ()) -> Typestore:
     return store
 
 
-class BagWriter:
-    """A bag being recorded; `flush` bounds what a SIGKILL can lose."""
+class BagFull(OSError):
+    """The bag must stop taking messages (the disk nearly full, or max_bytes reached); what
+    it holds can still be closed into a whole bag."""
 
-    def __init__(self, path: Path, typestore: Typestore) -> None:
+
+class BagWriter:
+    """A bag being recorded; `flush` bounds what a SIGKILL can lose.
+
+    It stops (BagFull) while the disk still has room for the chunk in memory and the
+    bag's index, so a full disk ends in a whole bag, readable without --recover.
+    """
+
+    def __init__(
+        self, path: Path, typestore: Typestore, max_bytes: int = 0, min_free_bytes: int = 0
+    ) -> None:
+        """`max_bytes`: stop at this bag size (0: no limit); `min_free_bytes`: stop when the
+        disk has less free (never below a chunk and the index, CHUNK_BYTES + INDEX_BYTES)."""
         self.path = Path(path)
         self.typestore = typestore
+        self.max_bytes = max_bytes
+        self.min_free_bytes = max(min_free_bytes, CHUNK_BYTES + INDEX_BYTES)
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
+        self._written = 0
+        self._unchecked = 0
+        self._closed = False
+        self.check_room()
+
+    @property
+    def bytes(self) -> int:
+        """The bag's size once closed, near enough: what it was given so far."""
+        return self._written
+
+    def free_bytes(self) -> int:
+        return shutil.disk_usage(self.path).free
+
+    def check_room(self) -> None:
+        """BagFull if the bag must stop now."""
+        self._unchecked = 0
+        if self.max_bytes and self._written >= self.max_bytes:
+            raise BagFull(f"bag {self.path} reached its limit of {self.max_bytes / 1e6:.1f} MB")
+        if (free := self.free_bytes()) < self.min_free_bytes:
+            raise BagFull(
+                f"disk nearly full under {self.path} ({free / 1e6:.1f} MB free, "
+                f"{self.min_free_bytes / 1e6:.1f} MB kept to close the bag)"
+            )
 
     def knows(self, msgtype: str) -> bool:
         return msgtype in self.typestore.fielddefs
@@ -65,8 +110,13 @@ class BagWriter:
         return topic in self._connections
 
     def write(self, topic: str, timestamp_ns: int, cdr: bytes | memoryview) -> None:
+        """Add one message; BagFull (and the message not added) when the bag must stop."""
+        if self._unchecked + len(cdr) > CHECK_EVERY_BYTES:
+            self.check_room()
         self._writer.write(self._connections[topic], timestamp_ns, cdr)
         self.counts[topic] += 1
+        self._written += len(cdr)
+        self._unchecked += len(cdr)
 
     def flush(self) -> None:
         """Close the pending MCAP chunk and push it to disk.
@@ -81,7 +131,10 @@ class BagWriter:
             storage.bio.flush()
 
     def close(self) -> None:
-        self._writer.close()
+        """Write the rest, the index and metadata.yaml (once; later calls do nothing)."""
+        if not self._closed:
+            self._closed = True
+            self._writer.close()
 
 
 @dataclass

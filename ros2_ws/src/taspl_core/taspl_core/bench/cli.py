@@ -173,6 +173,13 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"bench: {err}", file=sys.stderr)
         return 2
+    try:  # before the runs, not after them: a long bench must not end unable to write
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / ".write-test").touch()
+        (args.out / ".write-test").unlink()
+    except OSError as err:
+        print(f"bench: cannot write to --out {args.out}: {err.strerror or err}", file=sys.stderr)
+        return 2
     rows: list[dict] = []
     curves: list[dict] = []
     jobs = max(1, min(args.jobs, len(specs)))

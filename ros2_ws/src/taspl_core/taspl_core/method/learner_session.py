@@ -65,7 +65,7 @@ def per_dim(spec: TaskSpec, name: str, values: Any) -> tuple[float, ...]:
     if len(out) != spec.state_dim or not all(v > 0 for v in out):
         raise ValueError(
             f"{name} needs {spec.state_dim} positive values for {list(spec.state_names)}, "
-            f"got {list(out)}"
+            f"got {list(out)} (the task's config/learner_{spec.name}.yaml has them)"
         )
     return out
 

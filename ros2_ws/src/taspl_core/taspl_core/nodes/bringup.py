@@ -82,8 +82,8 @@ def parse_args(argv: list[str] | None) -> tuple[GraphOptions, bool]:
     args["set"] = " ".join(args["set"])
     try:
         return GraphOptions.from_strings(args), dry_run
-    except ValueError as exc:
-        parser.error(str(exc))
+    except ValueError as exc:  # a bad value: one line, no usage screen
+        parser.exit(2, f"bringup: {exc}\n")
 
 
 def main(argv: list[str] | None = None) -> int:

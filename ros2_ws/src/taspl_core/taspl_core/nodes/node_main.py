@@ -16,6 +16,7 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -72,6 +73,26 @@ def print_help(name: str, doc: str, settings: Sequence[object] = ()) -> None:
             print(f"  {key} = {default!r}\n      {why}")
 
 
+def help_or_init(
+    name: str,
+    doc: str,
+    argv: Sequence[str],
+    settings: Sequence[object] = (),
+    signals: SignalHandlerOptions = SignalHandlerOptions.ALL,
+) -> int | None:
+    """--help, or rclpy.init; the exit status if the node must not go on (help printed,
+    or bad ROS arguments in one line), else None."""
+    try:
+        if wants_help(argv):
+            print_help(name, doc, settings)
+            return 0
+        rclpy.init(args=list(argv), signal_handler_options=signals)
+    except _rclpy.RCLInvalidROSArgsError as exc:  # rcl's own words, minus its source line
+        print(f"{name}: {str(exc).split(', at /')[0]}", file=sys.stderr)
+        return 2
+    return None
+
+
 def spin_node(
     make_node: Callable[[], Node],
     name: str,
@@ -80,12 +101,12 @@ def spin_node(
     settings: Sequence[object] = (),
 ) -> int:
     """Run `make_node()` until SIGINT/SIGTERM; then drain, call its `close()`, exit 0.
-    `settings`: the dataclasses the node declares its parameters from, for --help."""
+    A node that cannot start for bad parameters or files (ValueError, KeyError, OSError)
+    exits 1 with one line. `settings`: the dataclasses the node declares its parameters
+    from, for --help."""
     argv = list(sys.argv if argv is None else argv)
-    if wants_help(argv):
-        print_help(name, doc, settings)
-        return 0
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    if (early := help_or_init(name, doc, argv, settings, SignalHandlerOptions.NO)) is not None:
+        return early
     stop = False
 
     def request_stop(signum: int, frame: object) -> None:
@@ -97,7 +118,11 @@ def spin_node(
     executor = SingleThreadedExecutor()
     node = None
     try:
-        node = make_node()
+        try:
+            node = make_node()
+        except (ValueError, KeyError, OSError) as exc:  # bad parameters, files, devices
+            print(f"{name}: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
+            return 1
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

@@ -33,7 +33,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from taspl_core.bags.bag_io import BagWriter, make_typestore
+from taspl_core.bags.bag_io import BagFull, BagWriter, make_typestore
 from taspl_core.nodes.node_main import spin_node
 
 CUSTOM_MESSAGE_PACKAGES = ("taspl_msgs",)
@@ -103,14 +103,38 @@ class Recorder(Node):
             "exclude", "", _descriptor("regular expression of topics not to record")
         ).value
         self._exclude = re.compile(exclude) if exclude else None
+        max_mb = self.declare_parameter(
+            "max_bag_size_mb", 0.0, _descriptor("stop at this bag size, closing it whole (0: none)")
+        ).value
+        min_free_mb = self.declare_parameter(
+            "min_free_mb",
+            0.0,
+            _descriptor(
+                "stop while the disk has this much free (at least the 1.3 MB that closing takes)"
+            ),
+        ).value
+        self.warn_free_mb = self.declare_parameter(
+            "warn_free_mb", 500.0, _descriptor("warn once when the disk has less free than this")
+        ).value
 
         path = Path(output or f"bags/taspl_{datetime.now():%Y%m%d_%H%M%S}")
-        self.bag = BagWriter(path, make_typestore(self._custom_shares()))
+        try:
+            self.bag = BagWriter(
+                path,
+                make_typestore(self._custom_shares()),
+                round(max_mb * 1e6),
+                round(min_free_mb * 1e6),
+            )
+        except (OSError, FileExistsError) as exc:
+            self.get_logger().error(f"cannot record: {exc}")
+            raise SystemExit(1) from None
+        self._warned_free = False
+        self._full: str = ""
         self._recording: dict[str, object] = {}
         self._skipped: set[str] = set()
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # sim time stops while lockstep waits
         self.create_timer(self.discovery_period, self._discover, clock=wall)
-        self.create_timer(flush_period, self.bag.flush, clock=wall)
+        self.create_timer(flush_period, self._flush, clock=wall)
         self._discover()
         self.get_logger().info(f"recording to {path}")
 
@@ -143,7 +167,10 @@ class Recorder(Node):
         self.bag.add_topic(topic, type_name, [to_bag_qos(p) for p in offered])
 
         def write(data: bytes, topic: str = topic) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            try:
+                self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            except OSError as exc:  # BagFull, or the disk filled by someone else
+                self._stop(exc)
 
         self._recording[topic] = self.create_subscription(
             message_class(type_name),
@@ -154,8 +181,41 @@ class Recorder(Node):
         )
         self.get_logger().info(f"recording {topic} [{type_name}]")
 
+    def _flush(self) -> None:
+        try:
+            self.bag.flush()
+            self.bag.check_room()
+        except OSError as exc:
+            self._stop(exc)
+        free_mb = self.bag.free_bytes() / 1e6
+        if free_mb < self.warn_free_mb and not self._warned_free:
+            self._warned_free = True
+            self.get_logger().warning(
+                f"{free_mb:.0f} MB free under {self.bag.path}: recording stops (and the graph "
+                f"with it) when too little is left to close the bag"
+            )
+
+    def _stop(self, exc: OSError) -> None:
+        """The bag cannot take more: close it whole and end, non-zero (bringup stops the
+        graph, so nothing runs unrecorded)."""
+        self._full = (
+            f"recording stopped: {exc}"
+            if isinstance(exc, BagFull)
+            else (f"recording stopped: writing {self.bag.path} failed ({exc.strerror or exc})")
+        )
+        raise SystemExit(1)
+
     def close(self) -> None:
-        self.bag.close()
+        if self._full:
+            self.get_logger().error(self._full)
+        try:
+            self.bag.close()
+        except OSError as exc:
+            self.get_logger().error(
+                f"could not close {self.bag.path} ({exc.strerror or exc}); "
+                f"bag_info --recover {self.bag.path} OUT saves what it holds"
+            )
+            return
         total = sum(self.bag.counts.values())
         self.get_logger().info(
             f"closed {self.bag.path}: {total} messages on {len(self.bag.counts)} topics"

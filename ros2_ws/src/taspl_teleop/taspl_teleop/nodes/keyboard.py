@@ -20,7 +20,7 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import Int32
 
-from taspl_core.nodes.node_main import print_help, wants_help
+from taspl_core.nodes.node_main import help_or_init
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.keys import HeldKeys, KeyDecoder, KeyMap, glfw_key_name
 from taspl_teleop.nodes.common import (
@@ -142,10 +142,8 @@ class KeyboardTeleop(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if wants_help(sys.argv if args is None else args):
-        print_help("keyboard", __doc__)
-        return 0
-    rclpy.init(args=args)
+    if (early := help_or_init("keyboard", __doc__, sys.argv if args is None else args)) is not None:
+        return early
     node = None
     with contextlib.ExitStack() as restore:  # the terminal is put back on every way out
         terminal = (
