@@ -195,3 +195,44 @@ def test_a_stray_publisher_in_a_live_graph_moves_no_joint(graph, tmp_path) -> No
     assert "holding: /forward_position_controller/commands has publishers this node" in log
     assert "holding: /taspl/step has publishers this node does not trust" in log
     assert bringup.stop() == 0, log[-4000:]
+
+
+def test_after_a_stalled_simulator_resumes_commands_come_at_the_control_rate(
+    graph, tmp_path
+) -> None:
+    """The simulator frozen for 3 s (SIGSTOP), then let go: its backlog of states must not
+    turn into a burst of commands (17 in 0.34 s before the controller limited steps per
+    second)."""
+    bringup = graph.spawn(
+        [
+            "bringup",
+            *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
+            *("--lockstep", "false", "--explore-steps", "0"),
+            *("--checkpoint-dir", str(tmp_path / "ckpt")),
+        ],
+        name="bringup",
+    )
+    arrivals: list[float] = []
+    with graph.subscription(LearnerStatus, "/taspl/status") as status:
+        graph.wait_until(lambda: len(status) > 5, 90, "the learner acting in real time")
+        sub = graph.node.create_subscription(
+            Float64MultiArray,
+            "/forward_position_controller/commands",
+            lambda _: arrivals.append(time.monotonic()),
+            10,
+        )
+        sim = next(p for p in _children(bringup.pid) if "/taspl_sim/sim " in _cmdline(p))
+        graph.wait_until(lambda: len(arrivals) > 3, 20, "commands at the normal rate")
+        os.kill(sim, signal.SIGSTOP)
+        time.sleep(3.0)
+        resumed = time.monotonic()
+        os.kill(sim, signal.SIGCONT)
+        time.sleep(2.0)
+        graph.node.destroy_subscription(sub)
+    after = np.array([t for t in arrivals if t >= resumed])
+    rate = 5.0  # the car's control rate
+    assert len(after) >= 3, "the loop did not go on after the stall"
+    window = after[after < after[0] + 1.0]
+    assert len(window) <= rate + 2, np.diff(after)  # at most the control rate, plus jitter
+    assert np.min(np.diff(after)) >= 0.8 / rate - 0.02, np.diff(after)
+    assert bringup.stop() == 0, bringup.log()[-4000:]
