@@ -112,8 +112,8 @@ class CartesianController(Node):
             joint_qos,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible),
         )
-        self.create_subscription(StepCommand, p["step_topic"], self._on_step, RELIABLE)
-        self._trusted = TrustedTopic(self, p["step_topic"], p["trusted_publishers"])
+        self._trusted = TrustedTopic(self, p["step_topic"], p["trusted_publishers"], self._on_step)
+        self.create_subscription(StepCommand, p["step_topic"], self._trusted.offer, RELIABLE)
         # Wall-clock timer: the status keeps coming while a lockstep simulator's clock waits.
         self.create_timer(
             p["status_period_s"], self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -162,8 +162,6 @@ class CartesianController(Node):
             self._send(result, start, self._waiting_stamp)
 
     def _on_step(self, msg: StepCommand) -> None:
-        if self._trusted.refusal():
-            return
         delta = np.array([msg.delta.x, msg.delta.y, msg.delta.z])
         start = time.perf_counter()
         try:

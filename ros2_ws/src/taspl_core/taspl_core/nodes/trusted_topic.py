@@ -3,42 +3,99 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from taspl_core.robot.publisher_trust import PublisherTrust
+from taspl_core.robot.publisher_trust import PublisherTrust, Verdict
 
 REFRESH_S = 1.0
 """The publisher list is read again when the count changes, and at least this often."""
+RETRY_S = 0.02
+"""A message held for a publisher's unknown name is judged again this often..."""
+NAME_WAIT_S = 3.0
+"""...for this long; a name still unknown then counts as untrusted."""
 
 
 class TrustedTopic:
-    """`refusal()` before acting on a message: '' to act, else why not (logged once per
-    change, counted in `refused`)."""
+    """`offer(msg)` instead of acting on a message: `act(msg)` runs now if the topic's
+    publishers are all trusted, later if a name is still unknown (the newest message
+    held), never if a stranger publishes (counted in `refused`; one log line per change)."""
 
-    def __init__(self, node: Node, topic: str, trusted: Sequence[str]) -> None:
+    def __init__(
+        self,
+        node: Node,
+        topic: str,
+        trusted: Sequence[str],
+        act: Callable[[Any], None],
+        refuse: Callable[[str], None] | None = None,
+    ) -> None:
+        """`refuse(why)`, if given, hears each refused message."""
         self.node = node
+        self.act = act
+        self.refuse = refuse
         self.trust = PublisherTrust(node.resolve_topic_name(topic), trusted)
         self.refused = 0
         self._count = -1
         self._read_at = -float("inf")
-        self._why = ""
+        self._verdict, self._why = Verdict.OBEY, ""
+        self._held: Any = None
+        self._held_since = 0.0
+        self._retry = node.create_timer(
+            RETRY_S, self._judge_held, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+        self._retry.cancel()
 
-    def refusal(self) -> str:
+    def offer(self, msg: Any) -> None:
+        verdict = self._verdict_now()
+        if verdict is Verdict.OBEY:
+            self.act(msg)
+        elif verdict is Verdict.WAIT:
+            if self._held is None:
+                self._held_since = time.monotonic()
+            self._held = msg
+            self._retry.reset()
+        else:
+            self._refuse()
+
+    def _refuse(self) -> None:
+        self.refused += 1
+        if self.refuse is not None:
+            self.refuse(self._why)
+
+    def _judge_held(self) -> None:
+        verdict = self._verdict_now(force=True)
+        if verdict is Verdict.WAIT and time.monotonic() - self._held_since < NAME_WAIT_S:
+            return
+        self._retry.cancel()
+        held, self._held = self._held, None
+        if held is None:
+            return
+        if verdict is Verdict.OBEY:
+            self.act(held)
+        else:
+            self._refuse()
+            if verdict is Verdict.WAIT:
+                self.node.get_logger().error(
+                    f"holding: {self._why} after {NAME_WAIT_S:g} s; refused as untrusted"
+                )
+
+    def _verdict_now(self, force: bool = False) -> Verdict:
         if self.trust.anyone:
-            return ""
+            return Verdict.OBEY
         count = self.node.count_publishers(self.trust.topic)
-        if count != self._count or time.monotonic() - self._read_at > REFRESH_S:
+        if force or count != self._count or time.monotonic() - self._read_at > REFRESH_S:
             infos = self.node.get_publishers_info_by_topic(self.trust.topic)
-            why = self.trust.refusal([(i.node_name, i.node_namespace) for i in infos])
-            if why != self._why:
-                if why:
+            verdict, why = self.trust.judge([(i.node_name, i.node_namespace) for i in infos])
+            if why != self._why and verdict is not Verdict.WAIT:
+                if verdict is Verdict.REFUSE:
                     self.node.get_logger().error(f"holding: {why}")
-                else:
+                elif self._verdict is Verdict.REFUSE:
                     self.node.get_logger().info(
                         f"{self.trust.topic}: trusted publishers only again"
                     )
-            self._count, self._read_at, self._why = count, time.monotonic(), why
-        self.refused += bool(self._why)
-        return self._why
+            self._count, self._read_at = count, time.monotonic()
+            self._verdict, self._why = verdict, why
+        return self._verdict

@@ -5,17 +5,27 @@ ROS domain must not move the arm. The check reads the ROS graph (who publishes o
 topic), since the Jazzy rclpy gives a subscription callback no publisher GID
 (MessageInfo.publisher_gid came later, ros2/rclpy#1466). So while any publisher the
 node does not trust is on the topic, or a trusted name is there twice (a second graph),
-every message on it is refused and the arm holds. Against a hostile process on the
-network only DDS security (SROS2 enclaves and a governance that lets only the
-controller publish joint commands) helps; see docs/safety.md.
+every message on it is refused and the arm holds. A publisher whose node name DDS has
+not reported yet is waited for (the message held) rather than refused: the trusted
+peer's first message often arrives before its name. Against a hostile process on the
+network only DDS security helps (SROS2 enclaves); see docs/safety.md.
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
+from enum import Enum
 
 ANY = "*"
+UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"
+"""What the ROS graph calls a publisher whose node's name has not been discovered yet."""
+
+
+class Verdict(Enum):
+    OBEY = "obey"
+    WAIT = "wait"  # a publisher's name is not known yet
+    REFUSE = "refuse"
 
 
 class PublisherTrust:
@@ -31,20 +41,25 @@ class PublisherTrust:
         full = f"{namespace.rstrip('/')}/{name}"
         return self.anyone or any(t in (name, full) for t in self.trusted)
 
-    def refusal(self, publishers: Sequence[tuple[str, str]]) -> str:
-        """Why messages on the topic are refused now ('' if they are not), from its
-        publishers as (node name, namespace)."""
+    def judge(self, publishers: Sequence[tuple[str, str]]) -> tuple[Verdict, str]:
+        """Whether messages on the topic are obeyed now, and why not, from its publishers
+        as (node name, namespace)."""
         if self.anyone:
-            return ""
-        full = [f"{ns.rstrip('/')}/{name}" for name, ns in publishers]
-        strangers = sorted(f for f, (n, ns) in zip(full, publishers, strict=True)
-                           if not self.trusts(n, ns))  # fmt: skip
+            return Verdict.OBEY, ""
+        known = [(n, ns) for n, ns in publishers if n != UNKNOWN_NAME]
+        full = [f"{ns.rstrip('/')}/{n}" for n, ns in known]
+        strangers = sorted(
+            f for f, (n, ns) in zip(full, known, strict=True) if not self.trusts(n, ns)
+        )
         if strangers:
-            return (
+            return Verdict.REFUSE, (
                 f"{self.topic} has publishers this node does not trust ({', '.join(strangers)}; "
                 f"trusted: {', '.join(self.trusted)})"
             )
-        twice = sorted(f for f, count in Counter(full).items() if count > 1)
-        if twice:
-            return f"{self.topic} has {', '.join(twice)} twice: a second graph on this domain?"
-        return ""
+        if twice := sorted(f for f, count in Counter(full).items() if count > 1):
+            return Verdict.REFUSE, (
+                f"{self.topic} has {', '.join(twice)} twice: a second graph on this domain?"
+            )
+        if len(known) < len(publishers):
+            return Verdict.WAIT, f"{self.topic} has a publisher whose node name is not known yet"
+        return Verdict.OBEY, ""

@@ -96,10 +96,12 @@ class Sim(Node):
         }
         self._pack_pose = pose_stamped_packer("world")
         self._joint_msg = JointState(name=list(JOINT_NAMES))
-        self.create_subscription(
-            Float64MultiArray, p["command_topic"], self._on_command, COMMAND_QOS
+        self._trusted = TrustedTopic(
+            self, p["command_topic"], p["trusted_publishers"], self._on_command, self._reject
         )
-        self._trusted = TrustedTopic(self, p["command_topic"], p["trusted_publishers"])
+        self.create_subscription(
+            Float64MultiArray, p["command_topic"], self._trusted.offer, COMMAND_QOS
+        )
         self.create_service(ResetEpisode, "~/reset", self._on_reset)
         self.create_service(SetVariant, "~/set_variant", self._on_set_variant)
         self._reset(-1)
@@ -150,17 +152,8 @@ class Sim(Node):
     def _on_command(self, msg: Float64MultiArray) -> None:
         q = np.asarray(msg.data, dtype=float)
         now = None if self.lockstep else self.world.time
-        why = self._trusted.refusal() or self.world.command_is_valid(q, now)
-        if why is not None:
-            self.rejected += 1
-            if self._accepted_since_rejection:  # one line per run of refusals
-                self.get_logger().warn(
-                    f"rejected joint command ({why}); the arm holds; "
-                    f"{self.rejected} rejected so far"
-                )
-            self._accepted_since_rejection = False
-            self.rejected_pub.publish(UInt32(data=self.rejected))
-            return
+        if (why := self.world.command_is_valid(q, now)) is not None:
+            return self._reject(why)
         self._accepted_since_rejection = True
         self.world.apply(q, now)
         if self.lockstep:
@@ -173,6 +166,16 @@ class Sim(Node):
             self.handling_s += time.perf_counter() - t0
             self.handling_cpu_s += time.thread_time() - c0
             self.handled += 1
+
+    def _reject(self, why: str) -> None:
+        """A joint command not applied: counted, published, one log line per run."""
+        self.rejected += 1
+        if self._accepted_since_rejection:
+            self.get_logger().warn(
+                f"rejected joint command ({why}); the arm holds; {self.rejected} rejected so far"
+            )
+        self._accepted_since_rejection = False
+        self.rejected_pub.publish(UInt32(data=self.rejected))
 
     def _on_idle(self) -> None:
         """Waiting for a command: repeat the latest joint states and clock (same stamp), so a
