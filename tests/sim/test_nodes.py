@@ -242,3 +242,55 @@ def test_realtime_mode_follows_the_wall_clock(graph) -> None:
         t1, n1 = time.monotonic(), clock[-1].clock
     sim_dt = (n1.sec - n0.sec) + (n1.nanosec - n0.nanosec) * 1e-9
     assert sim_dt / (t1 - t0) == pytest.approx(2.0, rel=0.25)
+
+
+def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(graph) -> None:
+    """As vrpn_mocap without use_vrpn_timestamps: each body stamped by its own clock 0.6 ms
+    apart, best effort. Every control period gets its state; when the car's stream stops,
+    the log says so once, and /diagnostics counts the lost frames."""
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+
+    tracker = graph.spawn(
+        ["tracker", "--ros-args", "-p", "reliable:=false", "-p", "status_period_s:=0.2"]
+    )
+    tracker.wait_for_log("tracking")
+    pubs = {
+        b: graph.publisher(PoseStamped, f"/mocap/{b}/pose", qos_profile_sensor_data)
+        for b in ("track", "car")
+    }
+    for pub in pubs.values():
+        graph.wait_for_subscribers(pub)
+
+    def pose(t_ns: int) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+        msg.pose.position.z, msg.pose.orientation.w = 0.5, 1.0
+        return msg
+
+    with (
+        graph.subscription(TaskState, "/taspl/state", qos_profile_sensor_data) as states,
+        graph.subscription(DiagnosticArray, "/diagnostics") as diags,
+    ):
+        t0 = time.time_ns()
+        for k in range(150):  # 1.5 s at 100 Hz; the car's stream stops for 0.5 s in the middle
+            t = t0 + k * 10_000_000
+            pubs["track"].publish(pose(t))
+            if not 60 <= k < 110:
+                pubs["car"].publish(pose(t + 600_000))
+            time.sleep(0.01)
+        time.sleep(0.5)
+
+        def status() -> dict[str, str]:
+            for msg in reversed(diags):
+                for s in msg.status:
+                    if s.name == "tracker":
+                        return {kv.key: kv.value for kv in s.values}
+            return {}
+
+        graph.wait_until(lambda: int(status().get("dropped_frames", 0)) >= 45, 10, "drops")
+    assert len(states) >= 0.05 * 100 * 0.8, len(states)  # about a state per 50 ms with both
+    assert int(status()["frames"]) >= 90
+    log = tracker.log()
+    assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log

@@ -121,3 +121,40 @@ def test_noise_is_seeded_and_only_on_measured_dims() -> None:
 
 def test_pose_topic() -> None:
     assert pose_topic("/vrpn_mocap/", "car") == "/vrpn_mocap/car/pose"
+
+
+def _vrpn_like(samples, offset_ns: int, jitter_ns: int, loss: float, shuffle_ns: int, seed: int):
+    """The poses as vrpn_mocap sends them without use_vrpn_timestamps: each body stamped by
+    its own clock (a fixed offset per body plus jitter), some lost (best effort), and
+    delivered in arrival order, not stamp order. Returns (delivery, complete frame count)."""
+    rng = np.random.default_rng(seed)
+    arrivals, complete = [], 0
+    for frame in samples:
+        kept = 0
+        for i, (body, t, p, q) in enumerate(frame):
+            if i and rng.random() < loss:
+                continue
+            kept += 1
+            stamp = t + i * offset_ns + int(rng.integers(-jitter_ns, jitter_ns + 1))
+            arrivals.append((stamp + int(rng.integers(0, shuffle_ns + 1)), (body, stamp, p, q)))
+        complete += kept == len(frame)
+    arrivals.sort(key=lambda a: a[0])
+    return [[sample] for _, sample in arrivals], complete
+
+
+@pytest.mark.parametrize("offset_ns", [30_000, 600_000, 2_000_000])
+def test_streams_stamped_per_body_lose_no_complete_frame(offset_ns: int) -> None:
+    """0.6 ms apart, two bodies never formed a frame (0 states from 400 frames); now every
+    frame whose bodies all arrived is used, and the lost ones are counted."""
+    task, samples, truth = _episode("car_balance", ticks=80)
+    delivery, complete = _vrpn_like(
+        samples, offset_ns, jitter_ns=200_000, loss=0.03, shuffle_ns=3_000_000, seed=4
+    )
+    est = StateEstimator(task, PERIOD, tau=0.01, sync_ns=4_000_000)
+    out = _run(est, delivery)
+    # Every complete frame is used but the newest, which waits for its partners' next sample.
+    assert est.frames == complete - 1 and est.dropped == len(samples) - complete
+    assert len(out) >= 0.9 * len(truth)  # a state per period (a lost first frame skips one)
+    est_x = np.array([out[t][0] for t in sorted(out)])
+    nearest = [truth[min(truth, key=lambda k, t=t: abs(k - t))][0] for t in sorted(out)]
+    np.testing.assert_allclose(est_x, nearest, atol=0.02)

@@ -9,6 +9,7 @@ tracker:
     max_gap_s: 0.25              # a longer gap between frames restarts the velocity estimate
     noise_std: [0.0]             # per state dim, added to the measured dims; [0.0] = none
     noise_seed: 0
-    sync_tolerance_s: 0.0005     # samples of different bodies this close in stamp form one frame
+    sync_tolerance_s: 0.004      # the most one frame's bodies' stamps differ (vrpn_mocap stamps each body itself)
+    status_period_s: 1.0         # wall seconds between /diagnostics (frames, drops, missing bodies)
     reliable: true               # true: reliable QoS (lockstep); false: sensor-data QoS (real mocap)
     state_topic: /taspl/state

@@ -1,9 +1,9 @@
 """Mocap poses -> task state, without ROS: the tracker node's logic.
 
-Samples arrive per body; a frame is complete once every tracked body has a
-sample with the same stamp (to `sync_ns`), and complete frames are processed
-in stamp order, so the result does not depend on the order in which topics
-are delivered. Velocities are finite differences between frames, low-pass
+Samples arrive per body and are assembled into frames by `FrameAssembler`
+(each body's sample nearest the reference body's in stamp, within `sync_ns`:
+real streams stamp each body on its own), processed in stamp order, so the
+result does not depend on the order in which topics are delivered. Velocities are finite differences between frames, low-pass
 filtered (first order, time constant `tau`); a gap longer than `max_gap`
 (a dropped stream, or the simulator's reset) restarts them at zero. One state
 is emitted per control period: for the first frame at or after each tick.
@@ -16,7 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taspl_sim.frames import FrameAssembler
 from taspl_sim.tasks.base import RobotTask
+
+MAX_WAIT_S = 0.05
+"""A frame still missing a body this far behind the reference stream is dropped."""
 
 
 def pose_topic(namespace: str, body: str) -> str:
@@ -41,16 +45,16 @@ class StateEstimator:
         max_gap: float = 0.25,
         noise_std: Sequence[float] = (),
         seed: int = 0,
-        sync_ns: int = 500_000,
+        sync_ns: int = 4_000_000,
         max_pending: int = 1000,
     ) -> None:
+        """`sync_ns`: the most the stamps of one frame's bodies may differ."""
         self.task = task
         self.bodies = tuple(task.tracked_bodies)
         self.period_ns = round(control_period * 1e9)
         self.tau = tau
         self.max_gap_ns = round(max_gap * 1e9)
-        self.sync_ns = max(1, sync_ns)
-        self.max_pending = max_pending
+        self.frames_in = FrameAssembler(self.bodies, sync_ns, round(MAX_WAIT_S * 1e9), max_pending)
         n = task.spec.state_dim
         self.noise = np.zeros(n) if len(noise_std) == 0 else np.asarray(noise_std, dtype=float)
         if self.noise.shape != (n,):
@@ -58,9 +62,17 @@ class StateEstimator:
                 f"noise_std needs {n} entries (one per state dim), got {len(noise_std)}"
             )
         self.rng = np.random.default_rng(seed)
-        self._pending: dict[int, tuple[int, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
-        self.dropped = 0
         self.reset()
+
+    @property
+    def frames(self) -> int:
+        """Complete frames used so far."""
+        return self.frames_in.frames
+
+    @property
+    def dropped(self) -> int:
+        """Frames lost for a body's missing sample (or a sample later than its frame)."""
+        return self.frames_in.dropped + self.frames_in.late
 
     def reset(self) -> None:
         self._last_ns: int | None = None
@@ -71,26 +83,10 @@ class StateEstimator:
     def add(
         self, body: str, stamp_ns: int, position: np.ndarray, quaternion: np.ndarray
     ) -> list[Estimate]:
-        if body not in self.bodies:
-            return []
-        key = stamp_ns // self.sync_ns
-        if self._last_ns is not None and key <= self._last_ns // self.sync_ns:
-            return []
-        _, frame = self._pending.setdefault(key, (stamp_ns, {}))
-        frame[body] = (np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float))
-        if len(frame) < len(self.bodies):
-            if len(self._pending) > self.max_pending:
-                self._pending.pop(min(self._pending))
-                self.dropped += 1
-            return []
+        pose = (np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float))
         out = []
-        for k in sorted(k for k in self._pending if k <= key):
-            frame_ns, ready = self._pending.pop(k)
-            if len(ready) < len(self.bodies):
-                self.dropped += 1
-                continue
-            est = self._frame(frame_ns, ready)
-            if est is not None:
+        for frame_ns, poses in self.frames_in.add(body, stamp_ns, pose):
+            if (est := self._frame(frame_ns, poses)) is not None:
                 out.append(est)
         return out
 

@@ -6,6 +6,13 @@ OptiTrack / vrpn_mocap stream of PoseStamped (set mocap_namespace to
 /vrpn_mocap and reliable to false). Velocities are filtered finite
 differences; optional Gaussian noise models a worse tracker. Poses with
 NaN/inf are rejected (rate-limited log line, counted) and never used.
+
+vrpn_mocap stamps each body with its own clock unless `use_vrpn_timestamps`
+is true, so a frame's bodies differ in stamp by a fraction of a millisecond:
+each frame takes every body's sample nearest the first body's, within
+`sync_tolerance_s` (taspl_sim.frames). Frames that lack a body are counted;
+the counts, and which bodies have gone missing (said once in the log, and
+once when they return), are on /diagnostics every `status_period_s`.
 """
 
 from __future__ import annotations
@@ -13,7 +20,9 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header, UInt32
 
@@ -32,7 +41,9 @@ PARAMETERS = {
     "max_gap_s": "a longer gap between frames restarts the velocity estimate at zero",
     "noise_std": "Gaussian noise per state dim on the measured dims ([0.0] = none)",
     "noise_seed": "seed of that noise",
-    "sync_tolerance_s": "samples of different bodies this close in stamp form one frame",
+    "sync_tolerance_s": "the most the stamps of one frame's bodies may differ (each body's "
+    "sample nearest the first body's is used)",
+    "status_period_s": "wall seconds between DiagnosticArrays on /diagnostics",
     "reliable": "reliable transient-local QoS (lockstep) instead of sensor-data QoS",
     "state_topic": "where the TaskState goes",
 }
@@ -70,6 +81,12 @@ class Tracker(Node):
             )
         self.names = list(self.task.spec.state_names)
         self.observed = list(self.task.spec.observed)
+        self.max_gap_ns = round(p["max_gap_s"] * 1e9)
+        self.last_seen: dict[str, int] = {}
+        self.missing: set[str] = set()
+        self.status_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # lockstep sim time may stand still
+        self.create_timer(p["status_period_s"], self._publish_status, clock=steady)
         self.get_logger().info(
             f"tracking {self.task.name} from {list(self.task.tracked_bodies)} under "
             f"{p['mocap_namespace']} -> {p['state_topic']} every {p['control_period_s']} s"
@@ -88,7 +105,9 @@ class Tracker(Node):
             )
             self.rejected_pub.publish(UInt32(data=self.rejected))
             return
-        for est in self.estimator.add(body, stamp_ns(msg.header.stamp), position, quat / norm):
+        t_ns = stamp_ns(msg.header.stamp)
+        self.last_seen[body] = max(t_ns, self.last_seen.get(body, t_ns))
+        for est in self.estimator.add(body, t_ns, position, quat / norm):
             self.state_pub.publish(
                 TaskState(
                     header=Header(stamp=stamp(est.stamp_ns), frame_id="world"),
@@ -97,6 +116,36 @@ class Tracker(Node):
                     observed=self.observed,
                 )
             )
+
+    def _publish_status(self) -> None:
+        """Frames used and lost, and the bodies missing: a body is missing when the newest
+        pose of any body is more than max_gap_s newer than its own (or it never came)."""
+        newest = max(self.last_seen.values(), default=None)
+        if newest is not None:
+            now_missing = {
+                b for b in self.task.tracked_bodies
+                if newest - self.last_seen.get(b, -self.max_gap_ns - 1) > self.max_gap_ns
+            }  # fmt: skip
+            for body in sorted(now_missing - self.missing):
+                self.get_logger().warning(f"no poses of {body!r}: is it tracked and published?")
+            for body in sorted(self.missing - now_missing):
+                self.get_logger().info(f"poses of {body!r} again")
+            self.missing = now_missing
+        values = {
+            "frames": self.estimator.frames,
+            "dropped_frames": self.estimator.dropped,
+            "rejected_poses": self.rejected,
+            "missing_bodies": ",".join(sorted(self.missing)),
+        }
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self.missing else DiagnosticStatus.OK,
+            name=self.get_name(),
+            message=f"missing {', '.join(sorted(self.missing))}" if self.missing else "tracking",
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> None:
