@@ -71,6 +71,8 @@ def lockstep_loop(task: str, ticks: int) -> tuple[float, str]:
     for exe in ("sim", "tracker"):
         log = open(os.path.join(logdir, exe), "wb")  # noqa: SIM115 - closed with the process
         cmd = [exe, "--ros-args", "-p", f"task:={task}"]
+        if exe == "sim":  # the responder stands in for the cartesian_controller
+            cmd += ["-p", "trusted_publishers:=['bench_responder']"]
         procs.append((subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT), log))
     try:
         rate = _respond(task, ticks, domain)

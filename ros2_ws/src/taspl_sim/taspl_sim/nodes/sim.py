@@ -10,35 +10,42 @@ publishes with sensor-data QoS. Stamps are simulated time in both modes.
 
 A command of the wrong length, with NaN/inf, beyond the joint limits or
 implying a joint speed over the URDF limits (the real driver's command guard,
-`TaskWorld.command_is_valid`), or any command while a node not in
-`trusted_publishers` publishes on the command topic, is rejected: one log line per run of refusals, a
-counter on ~/rejected_commands, and it is never applied: the arm holds (in
-lockstep the world does not advance).
+`TaskWorld.command_is_valid`), or any while a node not in `trusted_publishers`
+publishes on the command topic, is rejected: one log line per run of refusals,
+a count on ~/rejected_commands; the arm holds (in lockstep the world waits).
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, Int32, UInt32
+from std_msgs.msg import Float64MultiArray, Header
 
 from taspl_core.nodes.node_main import spin_node
 from taspl_core.nodes.trusted_topic import TrustedTopic
 from taspl_core.robot import JOINT_NAMES
 from taspl_msgs.msg import TaskState
 from taspl_msgs.srv import ResetEpisode, SetVariant
-from taspl_sim.nodes.common import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, declare, stamp
+from taspl_sim.nodes.common import (
+    COMMAND_QOS,
+    LOCKSTEP_QOS,
+    SENSOR_QOS,
+    EpisodeClock,
+    HandlingStats,
+    Rejections,
+    declare,
+    stamp,
+)
 from taspl_sim.nodes.pose_cdr import pose_stamped_packer
+from taspl_sim.nodes.viewer import Viewer
 from taspl_sim.tasks.registry import VARIANTS, make_task
 from taspl_sim.tasks.world import TaskWorld
 from taspl_sim.tracking import pose_topic
@@ -75,48 +82,37 @@ class Sim(Node):
         self.p = p
         self.lockstep = p["mode"] == "lockstep"
         self.rng = np.random.default_rng(int(p["seed"]))
-        self.rejected = 0
-        self._accepted_since_rejection = True
-        self.handled = 0
-        self.handling_s = 0.0
-        self.handling_cpu_s = 0.0
-        self.offset_ns = 0
-        self.started = False
-        self.viewer = None
-        self._viewer_keys = None
+        self.rejections = Rejections(self, "~/rejected_commands", "joint command; the arm holds")
+        self.handling = HandlingStats()
+        self.viewer = Viewer(self) if p["viewer"] else None
         qos = LOCKSTEP_QOS if self.lockstep else SENSOR_QOS
         self._build(p["task"], p["variant"])
+        self.clock = EpisodeClock(self.world.control_period, p["reset_gap_s"])
         self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", qos)
         self.truth_pub = self.create_publisher(TaskState, "~/true_state", qos)
-        self.rejected_pub = self.create_publisher(UInt32, "~/rejected_commands", 10)
         self.pose_pubs = {
             b: self.create_publisher(PoseStamped, pose_topic(p["mocap_namespace"], b), qos)
             for b in self.world.task.tracked_bodies
         }
         self._pack_pose = pose_stamped_packer("world")
         self._joint_msg = JointState(name=list(JOINT_NAMES))
-        self._trusted = TrustedTopic(
-            self, p["command_topic"], p["trusted_publishers"], self._on_command, self._reject
-        )
-        self.create_subscription(
-            Float64MultiArray, p["command_topic"], self._trusted.offer, COMMAND_QOS
-        )
+        topic, trusted = p["command_topic"], p["trusted_publishers"]
+        self._trusted = TrustedTopic(self, topic, trusted, self._on_command, self.rejections.reject)
+        self.create_subscription(Float64MultiArray, topic, self._trusted.offer, COMMAND_QOS)
         self.create_service(ResetEpisode, "~/reset", self._on_reset)
         self.create_service(SetVariant, "~/set_variant", self._on_set_variant)
         self._reset(-1)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if not self.lockstep:
             period = 1.0 / p["mocap_rate_hz"] / p["real_time_factor"]
-            self._wall0 = time.monotonic()
-            self._sim0 = self.world.time
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._wall0, self._sim0 = time.monotonic(), self.world.time
             self.create_timer(period, self._on_realtime, clock=steady)
         if self.lockstep and p["idle_republish_s"] > 0:
             self._last_command = time.monotonic()
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(p["idle_republish_s"], self._on_idle, clock=steady)
-        if p["viewer"]:
-            self._open_viewer()
+        if self.viewer is not None:
+            self.viewer.open(self.world.model, self.world.data)
         self.get_logger().info(
             f"sim {self.world.task.name} ({self.world.task.variant}) in {p['mode']} mode: "
             f"{self.world.substeps} x {self.world.model.opt.timestep * 1e3:g} ms per period, "
@@ -131,16 +127,12 @@ class Sim(Node):
         self.substep = 0
 
     def now_ns(self) -> int:
-        return self.offset_ns + round(self.world.time * 1e9)
+        return self.clock.now_ns(self.world.time)
 
     def _reset(self, seed: int) -> np.ndarray:
         """A new episode; the clock runs on over a gap and lands on a control tick."""
         rng = self.rng if seed < 0 else np.random.default_rng(seed)
-        if self.started:
-            period_ns = round(self.world.control_period * 1e9)
-            end = self.now_ns() + round(self.p["reset_gap_s"] * 1e9)
-            self.offset_ns = -(-end // period_ns) * period_ns
-        self.started = True
+        self.clock.next_episode(self.world.time)
         s = self.world.reset(rng)
         self.substep = 0
         if not self.lockstep:
@@ -153,34 +145,20 @@ class Sim(Node):
         q = np.asarray(msg.data, dtype=float)
         now = None if self.lockstep else self.world.time
         if (why := self.world.command_is_valid(q, now)) is not None:
-            return self._reject(why)
-        self._accepted_since_rejection = True
+            return self.rejections.reject(why)
+        self.rejections.accepted()
         self.world.apply(q, now)
         if self.lockstep:
             self._last_command = time.monotonic()
-            t0, c0 = time.perf_counter(), time.thread_time()
-            self.world.advance(every=self._publish_poses, phase=self._mocap_due)
-            self._check_physics()
-            self._publish_joints()
-            self._publish_period_end(self.world.state())
-            self.handling_s += time.perf_counter() - t0
-            self.handling_cpu_s += time.thread_time() - c0
-            self.handled += 1
-
-    def _reject(self, why: str) -> None:
-        """A joint command not applied: counted, published, one log line per run."""
-        self.rejected += 1
-        if self._accepted_since_rejection:
-            self.get_logger().warn(
-                f"rejected joint command ({why}); the arm holds; {self.rejected} rejected so far"
-            )
-        self._accepted_since_rejection = False
-        self.rejected_pub.publish(UInt32(data=self.rejected))
+            with self.handling.timing():
+                self.world.advance(every=self._publish_poses, phase=self._mocap_due)
+                self._check_physics()
+                self._publish_joints()
+                self._publish_period_end(self.world.state())
 
     def _on_idle(self) -> None:
-        """Waiting for a command: repeat the latest joint states and clock (same stamp), so a
-        controller that joined late with volatile QoS can start the loop. Poses and states are
-        not repeated: a duplicate TaskState would read as a new tick."""
+        """Waiting for a command: repeat the joint states and clock (same stamp) for a late
+        volatile controller; not poses or states (a duplicate TaskState is a new tick)."""
         if time.monotonic() - self._last_command >= self.p["idle_republish_s"]:
             self._publish_joints()
             self.clock_pub.publish(ClockMsg(clock=stamp(self.now_ns())))
@@ -201,10 +179,11 @@ class Sim(Node):
 
     def _check_physics(self) -> None:
         """Never let a diverged simulation run on: reset it, say so."""
-        if np.all(np.isfinite(self.world.data.qpos)) and np.all(np.isfinite(self.world.data.qvel)):
-            return
-        self.get_logger().error("the simulation diverged; resetting the episode")
-        self._reset(-1)
+        if not (
+            np.isfinite(self.world.data.qpos).all() and np.isfinite(self.world.data.qvel).all()
+        ):
+            self.get_logger().error("the simulation diverged; resetting the episode")
+            self._reset(-1)
 
     def _publish_samples(self) -> None:
         self._publish_joints()
@@ -219,36 +198,27 @@ class Sim(Node):
 
     def _publish_poses(self) -> None:
         sec, nanosec = divmod(self.now_ns(), 1_000_000_000)
-        d = self.world.data
         for body, pub in self.pose_pubs.items():
-            b = d.body(body)
+            b = self.world.data.body(body)
             pub.publish(self._pack_pose(sec, nanosec, b.xpos, b.xquat))
-        if self.viewer is not None and self.viewer.is_running():
+        if self.viewer is not None:
             self.viewer.sync()
 
-    def _publish_period_end(self, s: np.ndarray) -> None:
-        now = stamp(self.now_ns())
+    def _task_state(self, s: np.ndarray) -> TaskState:
+        """The true state now, stamped and named."""
         spec = self.world.task.spec
-        self.truth_pub.publish(
-            TaskState(
-                header=_header(now, "world"),
-                s=s.tolist(),
-                names=list(spec.state_names),
-                observed=list(spec.observed),
-            )
-        )
-        self.clock_pub.publish(ClockMsg(clock=now))
+        header = Header(stamp=stamp(self.now_ns()), frame_id="world")
+        names, observed = list(spec.state_names), list(spec.observed)
+        return TaskState(header=header, s=s.tolist(), names=names, observed=observed)
+
+    def _publish_period_end(self, s: np.ndarray) -> None:
+        self.truth_pub.publish(self._task_state(s))
+        self.clock_pub.publish(ClockMsg(clock=stamp(self.now_ns())))
 
     def _on_reset(self, req: ResetEpisode.Request, res: ResetEpisode.Response):
         s = self._reset(int(req.seed))
-        spec = self.world.task.spec
         res.success, res.message = True, f"reset at t={self.now_ns() * 1e-9:.3f} s"
-        res.state = TaskState(
-            header=_header(stamp(self.now_ns()), "world"),
-            s=s.tolist(),
-            names=list(spec.state_names),
-            observed=list(spec.observed),
-        )
+        res.state = self._task_state(s)
         return res
 
     def _on_set_variant(self, req: SetVariant.Request, res: SetVariant.Response):
@@ -257,51 +227,20 @@ class Sim(Node):
             res.success = False
             res.message = f"{task} has no variant {req.variant!r}; choose from {VARIANTS[task]}"
             return res
-        self.offset_ns = self.now_ns()
+        self.clock.new_world(self.world.time)
         self._build(task, req.variant)
         self._reset(-1)
         if self.viewer is not None:
-            self.viewer.close()
-            self._open_viewer()
+            self.viewer.open(self.world.model, self.world.data)
         res.success, res.message = True, f"{task} now in variant {req.variant}"
         return res
 
     def close(self) -> None:
         """On shutdown (spin_node calls it): say how fast lockstep ran, close the viewer."""
         if self.lockstep:
-            print(self.stats(), flush=True)
+            print(self.handling.line(self.world.substeps), flush=True)
         if self.viewer is not None:
             self.viewer.close()
-
-    def stats(self) -> str:
-        """How fast the node steps while it works: physics plus publishing, per command."""
-        if not self.handled:
-            return "lockstep stats: no commands handled"
-        steps = self.handled * self.world.substeps
-        return (
-            f"lockstep stats: {self.handled} periods, {self.handling_s / self.handled * 1e3:.3f} ms "
-            f"per period, {steps / self.handling_s:.0f} mj_step/s while handling commands "
-            f"(wall), {steps / self.handling_cpu_s:.0f} mj_step/s (thread CPU)"
-        )
-
-    def _open_viewer(self) -> None:
-        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-            self.get_logger().warn("viewer requested but there is no display; running headless")
-            return
-        import mujoco.viewer
-
-        # Keys pressed in the viewer window go to the keyboard teacher (taspl_teleop).
-        if self._viewer_keys is None:
-            self._viewer_keys = self.create_publisher(Int32, "/taspl/viewer_key", 10)
-        self.viewer = mujoco.viewer.launch_passive(
-            self.world.model,
-            self.world.data,
-            key_callback=lambda key: self._viewer_keys.publish(Int32(data=int(key))),
-        )
-
-
-def _header(now: Time, frame_id: str) -> Header:
-    return Header(stamp=now, frame_id=frame_id)
 
 
 def main(argv: list[str] | None = None) -> None:

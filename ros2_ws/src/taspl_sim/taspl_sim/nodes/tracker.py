@@ -5,7 +5,7 @@ poses (the task definition's `measure`), so it runs unchanged on a real
 OptiTrack / vrpn_mocap stream of PoseStamped (set mocap_namespace to
 /vrpn_mocap and reliable to false). Velocities are filtered finite
 differences; optional Gaussian noise models a worse tracker. Poses with
-NaN/inf are rejected (rate-limited log line, counted) and never used.
+NaN/inf are rejected (one log line per run of them, counted) and never used.
 
 vrpn_mocap stamps each body with its own clock unless `use_vrpn_timestamps`
 is true, so a frame's bodies differ in stamp by a fraction of a millisecond:
@@ -24,11 +24,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from std_msgs.msg import Header, UInt32
+from std_msgs.msg import Header
 
 from taspl_core.nodes.node_main import spin_node
 from taspl_msgs.msg import TaskState
-from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, declare, stamp, stamp_ns
+from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, Rejections, declare, stamp, stamp_ns
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tracking import StateEstimator, pose_topic
 
@@ -68,10 +68,9 @@ class Tracker(Node):
             seed=p["noise_seed"],
             sync_ns=round(p["sync_tolerance_s"] * 1e9),
         )
-        self.rejected = 0
+        self.rejections = Rejections(self, "~/rejected_poses", "pose")
         qos = LOCKSTEP_QOS if p["reliable"] else SENSOR_QOS
         self.state_pub = self.create_publisher(TaskState, p["state_topic"], qos)
-        self.rejected_pub = self.create_publisher(UInt32, "~/rejected_poses", 10)
         for body in self.task.tracked_bodies:
             self.create_subscription(
                 PoseStamped,
@@ -98,13 +97,8 @@ class Tracker(Node):
         quat = np.array([ori.w, ori.x, ori.y, ori.z])
         norm = float(np.linalg.norm(quat))
         if not (np.all(np.isfinite(position)) and np.isfinite(norm) and norm > 0.5):
-            self.rejected += 1
-            self.get_logger().warn(
-                f"rejected a pose of {body} (NaN/inf or no rotation); {self.rejected} so far",
-                throttle_duration_sec=2.0,
-            )
-            self.rejected_pub.publish(UInt32(data=self.rejected))
-            return
+            return self.rejections.reject(f"{body}: NaN/inf or no rotation")
+        self.rejections.accepted()
         t_ns = stamp_ns(msg.header.stamp)
         self.last_seen[body] = max(t_ns, self.last_seen.get(body, t_ns))
         for est in self.estimator.add(body, t_ns, position, quat / norm):
@@ -134,7 +128,7 @@ class Tracker(Node):
         values = {
             "frames": self.estimator.frames,
             "dropped_frames": self.estimator.dropped,
-            "rejected_poses": self.rejected,
+            "rejected_poses": self.rejections.count,
             "missing_bodies": ",".join(sorted(self.missing)),
         }
         status = DiagnosticStatus(
