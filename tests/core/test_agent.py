@@ -295,3 +295,36 @@ def test_a_corrected_tick_runs_the_iidm_once() -> None:
     agent.iidm = lambda s, o: calls.append(o) or iidm(s, o)
     agent.act(np.array([0.2, 0.0]), np.array([1, 0]))
     assert len(calls) == 1
+
+
+def test_a_save_with_one_non_finite_model_writes_neither(tmp_path: Path) -> None:
+    """pi_o and f are a pair: a NaN f must not leave a new policy.pt beside the old f."""
+    import torch
+
+    agent = new_agent(explore_steps=200)
+    explore(agent, 200)
+    agent.save(tmp_path)
+    before = {
+        p.name: (p.readlink() if p.is_symlink() else p.read_bytes()) for p in tmp_path.iterdir()
+    }
+    with torch.no_grad():
+        next(agent.fdm.parameters()).fill_(float("nan"))
+    with pytest.raises(checkpoints.CheckpointError, match=r"dynamics\.pt: not saved"):
+        agent.save(tmp_path)
+    assert {
+        p.name: (p.readlink() if p.is_symlink() else p.read_bytes()) for p in tmp_path.iterdir()
+    } == before
+
+
+def test_files_copied_in_are_kept_under_numbers_below_the_new_runs(tmp_path: Path) -> None:
+    taught = new_agent(explore_steps=200)
+    explore(taught, 200)
+    taught.save(tmp_path / "a")
+    for name in ("policy.pt", "dynamics.pt"):  # a user copies a checkpoint in, as plain files
+        (tmp_path / name).write_bytes((tmp_path / "a" / name).read_bytes())
+    new_agent(seed=2).save(tmp_path)
+    assert sorted(p.name for p in tmp_path.glob("*-*.pt")) == [
+        "dynamics-0001.pt", "dynamics-0002.pt", "policy-0001.pt", "policy-0002.pt",
+    ]  # fmt: skip
+    assert (tmp_path / "policy-0001.pt").read_bytes() == (tmp_path / "a" / "policy.pt").read_bytes()
+    assert (tmp_path / "policy.pt").resolve().name == "policy-0002.pt"  # the newest

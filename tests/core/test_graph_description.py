@@ -180,3 +180,12 @@ def test_unknown_set_parameters_are_named(tmp_path: Path) -> None:
     assert unknown_overrides(specs, lambda spec: {"policy_lr"}) == (
         "learner has no parameter 'policy_lrr' (see learner --help)"
     )
+
+
+def test_set_reads_numbers_yaml_11_leaves_as_text() -> None:
+    assert GraphOptions(set="cartesian_controller.delta_tolerance_m=1e-6").overrides() == {
+        "cartesian_controller": {"delta_tolerance_m": 1e-6}
+    }
+    assert GraphOptions(set="sim.mocap_namespace=/vrpn_mocap").overrides()["sim"] == {
+        "mocap_namespace": "/vrpn_mocap"
+    }

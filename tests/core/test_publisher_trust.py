@@ -9,7 +9,7 @@ UNKNOWN = (UNKNOWN_NAME, "_NODE_NAMESPACE_UNKNOWN_")
 
 def test_only_trusted_names_once_each_are_obeyed() -> None:
     trust = PublisherTrust("/taspl/step", ["learner"])
-    assert trust.judge([]) == (Verdict.OBEY, "")
+    assert trust.judge([])[0] is Verdict.WAIT  # a message before its publisher is in the graph
     assert trust.judge([("learner", "/")]) == (Verdict.OBEY, "")
     assert trust.judge([("learner", "/robot1")])[0] is Verdict.OBEY  # any namespace
     assert trust.judge([("learner", "/"), ("test_probe_7", "/")]) == (

@@ -85,3 +85,35 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(graph, cmd: list[str], says: 
     assert run.returncode != 0 and says in out, out[-2000:]
     assert "Traceback" not in out
     assert len([line for line in run.stderr.splitlines() if line.strip()]) <= 2, run.stderr
+
+
+@pytest.mark.parametrize(
+    "node",
+    [
+        "sim",
+        "tracker",
+        "cartesian_controller",
+        "learner",
+        "recorder",
+        "oracle",
+        "keyboard",
+        "joystick",
+    ],
+)
+def test_every_nodes_help_lists_its_parameters_with_defaults_and_meaning(graph, node: str) -> None:
+    from taspl_core.graph.description import NodeSpec
+    from taspl_core.graph.node_params import node_parameters
+    from taspl_core.nodes.bringup import declared_parameters, share_dir
+
+    package = {"sim": "taspl_sim", "tracker": "taspl_sim", "oracle": "taspl_teleop"}.get(node)
+    package = package or ("taspl_teleop" if node in ("keyboard", "joystick") else "taspl_core")
+    config = share_dir(package) / "config" / f"{node}.yaml"
+    spec = NodeSpec(package, node, node, param_files=(config,) if config.exists() else ())
+    declared = declared_parameters(spec)
+    run = _run(graph, [node, "--help"])
+    assert run.returncode == 0 and "Parameters (ROS parameters; default, then why):" in run.stdout
+    listed = {line.split(" = ")[0].strip() for line in run.stdout.splitlines() if " = " in line}
+    assert declared and declared <= listed, sorted(declared - listed)
+    if config.exists():  # the YAML's default is the one printed
+        key, value = next(iter(node_parameters(package, node).items()))
+        assert f"  {key} = {value!r}" in run.stdout

@@ -152,9 +152,20 @@ def test_streams_stamped_per_body_lose_no_complete_frame(offset_ns: int) -> None
     )
     est = StateEstimator(task, PERIOD, tau=0.01, sync_ns=4_000_000)
     out = _run(est, delivery)
-    # Every complete frame is used but the newest, which waits for its partners' next sample.
-    assert est.frames == complete - 1 and est.dropped == len(samples) - complete
+    # Every complete frame is used (the newest may still wait for its partner's next sample).
+    assert complete - 1 <= est.frames <= complete and est.dropped == len(samples) - complete
     assert len(out) >= 0.9 * len(truth)  # a state per period (a lost first frame skips one)
     est_x = np.array([out[t][0] for t in sorted(out)])
     nearest = [truth[min(truth, key=lambda k, t=t: abs(k - t))][0] for t in sorted(out)]
     np.testing.assert_allclose(est_x, nearest, atol=0.02)
+
+
+def test_partner_samples_stay_bounded_while_the_reference_body_is_away() -> None:
+    from taspl_sim.frames import FrameAssembler
+
+    frames = FrameAssembler(("a", "b"), tolerance_ns=4_000_000, max_wait_ns=50_000_000)
+    for k in range(10_000):  # 100 s of b alone
+        frames.add("b", k * 10_000_000, k)
+    assert len(frames._streams["b"].stamps) <= 6
+    t = 9_999 * 10_000_000 - 300_000  # 0.3 ms before b's newest: paired with it at once
+    assert frames.add("a", t, "a") == [(t, {"a": "a", "b": 9_999})]

@@ -66,7 +66,10 @@ class FrameAssembler:
         if self._last is not None and stamp_ns <= self._last:
             self.late += 1
             return []
-        self._streams[body].insert(stamp_ns, payload)
+        stream = self._streams[body]
+        stream.insert(stamp_ns, payload)
+        if body != self.bodies[0]:  # bounded while the reference body is away
+            stream.drop_before(stream.stamps[-1] - self.max_wait)
         return self._assemble()
 
     def _assemble(self) -> list[tuple[int, dict[str, Any]]]:
@@ -79,9 +82,9 @@ class FrameAssembler:
             for body in self.bodies[1:]:
                 stream = self._streams[body]
                 j = stream.nearest(t, self.tolerance)
-                exact = j is not None and stream.stamps[j] == t
-                passed = bool(stream.stamps) and stream.stamps[-1] >= t + self.tolerance
-                if not (exact or passed or stale):
+                # Decided once the partner's stream reached t (streams are nearly in order).
+                reached = bool(stream.stamps) and stream.stamps[-1] >= t
+                if not (reached or stale):
                     return out  # a partner may still come: wait for it
                 if j is None:
                     frame = {}

@@ -24,6 +24,8 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from taspl_core.method.settings import setting
+
 BAG_VERSION = 9
 CHUNK_BYTES = 2**20
 """rosbags keeps up to this much of a bag in memory before it writes a chunk."""
@@ -46,6 +48,22 @@ def make_typestore(package_shares: Iterable[Path] = ()) -> Typestore:
     return store
 
 
+@dataclass(frozen=True, kw_only=True)
+class RecorderSettings:
+    """The recorder node's parameters, each with its default and why."""
+
+    output: str = setting("", "bag folder to create; empty: bags/taspl_<date>_<time>")
+    discovery_period: float = setting(0.2, "seconds between looks for new topics")
+    flush_period: float = setting(1.0, "seconds between flushes to disk (bounds a SIGKILL's loss)")
+    queue_depth: int = setting(1000, "subscription depth per topic")
+    exclude: str = setting("", "regular expression of topics not to record")
+    max_bag_size_mb: float = setting(0.0, "stop at this bag size, closing it whole (0: none)")
+    min_free_mb: float = setting(
+        0.0, "stop while the disk has this much free (never less than closing the bag takes)"
+    )
+    warn_free_mb: float = setting(500.0, "warn once when the disk has less free than this")
+
+
 class BagFull(OSError):
     """The bag must stop taking messages (the disk nearly full, or max_bytes reached); what
     it holds can still be closed into a whole bag."""
@@ -66,15 +84,16 @@ class BagWriter:
         self.path = Path(path)
         self.typestore = typestore
         self.max_bytes = max_bytes
-        self.min_free_bytes = max(min_free_bytes, CHUNK_BYTES + INDEX_BYTES)
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
+        self.min_free_bytes = min_free_bytes
+        self._writer: Any = None
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
         self._written = 0
         self._unchecked = 0
         self._closed = False
-        self.check_room()
+        self.check_room()  # before the bag exists: a nearly full disk leaves no half bag
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
 
     @property
     def bytes(self) -> int:
@@ -82,17 +101,26 @@ class BagWriter:
         return self._written
 
     def free_bytes(self) -> int:
-        return shutil.disk_usage(self.path).free
+        where = self.path if self.path.exists() else self.path.parent
+        return shutil.disk_usage(where if where.exists() else Path.cwd()).free
+
+    def closing_bytes(self) -> int:
+        """What closing the bag still writes: the chunk in memory (up to CHUNK_BYTES), the
+        index of every chunk so far (rosbags keeps it until the end), and INDEX_BYTES."""
+        storage = self._writer.storage if self._writer is not None else None
+        index = sum(len(rec.getvalue()) for rec in getattr(storage, "chunks", ()))
+        return CHUNK_BYTES + index + INDEX_BYTES
 
     def check_room(self) -> None:
         """BagFull if the bag must stop now."""
         self._unchecked = 0
         if self.max_bytes and self._written >= self.max_bytes:
             raise BagFull(f"bag {self.path} reached its limit of {self.max_bytes / 1e6:.1f} MB")
-        if (free := self.free_bytes()) < self.min_free_bytes:
+        keep = max(self.min_free_bytes, self.closing_bytes())
+        if (free := self.free_bytes()) < keep:
             raise BagFull(
                 f"disk nearly full under {self.path} ({free / 1e6:.1f} MB free, "
-                f"{self.min_free_bytes / 1e6:.1f} MB kept to close the bag)"
+                f"{keep / 1e6:.1f} MB kept to close the bag)"
             )
 
     def knows(self, msgtype: str) -> bool:
@@ -132,7 +160,7 @@ class BagWriter:
 
     def close(self) -> None:
         """Write the rest, the index and metadata.yaml (once; later calls do nothing)."""
-        if not self._closed:
+        if not self._closed and self._writer is not None:
             self._closed = True
             self._writer.close()
 

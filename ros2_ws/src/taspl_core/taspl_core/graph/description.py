@@ -96,7 +96,7 @@ class GraphOptions:
             if not (eq and dot and node and param):
                 raise ValueError(f"set entry {entry!r}: write node.param=value")
             try:
-                out.setdefault(node, {})[param] = yaml.safe_load(text) if text else ""
+                out.setdefault(node, {})[param] = _yaml_value(text)
             except yaml.YAMLError:
                 raise ValueError(f"set entry {entry!r}: {text!r} is not a YAML value") from None
         return out
@@ -126,6 +126,17 @@ class GraphOptions:
             else:
                 typed[name] = kind(text)
         return cls(**typed)
+
+
+def _yaml_value(text: str) -> Any:
+    """A --set value as YAML reads it, and numbers YAML 1.1 leaves as text (1e-6) too."""
+    value = yaml.safe_load(text) if text else ""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def _choose(what: str, value: str, valid: tuple[str, ...]) -> None:

@@ -235,13 +235,17 @@ class PilotingAgent:
         refused with a CheckpointError and the files kept)."""
         self.learn()
         directory = Path(directory).resolve()
+        models = self._models(which)
+        for _, model, name in models:  # every model checked before any file is written
+            checkpoints.check_finite(directory / name, model)
         if directory not in self._versions:
-            self._versions[directory] = checkpoints.newest_version(directory) + 1
+            files = (POLICY_FILE, DYNAMICS_FILE)
+            self._versions[directory] = checkpoints.claim_version(directory, files)
         version = self._versions[directory]
         names = self.spec.name, self.spec.state_names
         return [
             checkpoints.save_version(directory, name, version, model, *names)
-            for _, model, name in self._models(which)
+            for _, model, name in models
         ]
 
     def load(self, directory: Path, which: str = "both") -> list[Path]:

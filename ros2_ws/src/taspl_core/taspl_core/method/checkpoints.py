@@ -56,15 +56,25 @@ def _non_finite(state: dict) -> str:
     return ""
 
 
+def check_finite(path: str | Path, model: Model) -> None:
+    """CheckpointError if `model` (to be saved at `path`) holds NaN or inf."""
+    if bad := _non_finite(model.state_dict()):
+        raise CheckpointError(f"{path}: not saved, {bad} holds non-finite values")
+
+
 def save(path: str | Path, model: Model, task: str = "", state_names: tuple[str, ...] = ()) -> None:
     """Write `model` with what is needed to rebuild and check it; a non-finite model is
-    refused before anything is written."""
-    state = model.state_dict()
-    if bad := _non_finite(state):
-        raise CheckpointError(f"{path}: not saved, {bad} holds non-finite values")
+    refused before anything is written, and a failed write (a full disk) is one
+    CheckpointError line with nothing left behind."""
+    check_finite(path, model)
     meta = _meta(model) | {"format": FORMAT, "task": task, "state_names": list(state_names)}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"meta": meta, "state_dict": state}, path)
+    try:
+        torch.save({"meta": meta, "state_dict": model.state_dict()}, path)
+    except (OSError, RuntimeError) as exc:  # torch reports ENOSPC as a RuntimeError
+        Path(path).unlink(missing_ok=True)
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CheckpointError(f"{path}: not saved ({reason})") from None
 
 
 _VERSIONED = re.compile(r"-(\d{4,})$")
@@ -74,6 +84,23 @@ def newest_version(directory: Path) -> int:
     """The highest version number of any <stem>-NNNN.pt in `directory` (0 if none)."""
     found = [_VERSIONED.search(p.stem) for p in Path(directory).glob("*-*.pt")]
     return max((int(m.group(1)) for m in found if m), default=0)
+
+
+def claim_version(directory: Path, names: tuple[str, ...]) -> int:
+    """A version number for a new run's saves in `directory`, above every file there: plain
+    files among `names` (copied in, or an older layout) first become a version of their
+    own, so numbers follow time and the links name the newest."""
+    directory = Path(directory)
+    plain = [
+        directory / n
+        for n in names
+        if (directory / n).is_file() and not (directory / n).is_symlink()
+    ]
+    if plain:
+        kept = newest_version(directory) + 1
+        for path in plain:
+            path.rename(directory / f"{path.stem}-{kept:04d}{path.suffix}")
+    return newest_version(directory) + 1
 
 
 def save_version(

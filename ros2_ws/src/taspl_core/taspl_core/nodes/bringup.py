@@ -53,6 +53,11 @@ def declared_parameters(spec: NodeSpec) -> set[str]:
         from taspl_core.method.settings import AgentConfig, setting_names
 
         return setting_names(LearnerSettings(), AgentConfig())
+    if spec.executable == "recorder":
+        from taspl_core.bags.bag_io import RecorderSettings
+        from taspl_core.method.settings import setting_names
+
+        return setting_names(RecorderSettings())
     if spec.executable == "cartesian_controller":
         from taspl_core.method.settings import setting_names
         from taspl_core.robot.step_gate import ControllerSettings

@@ -37,6 +37,7 @@ from __future__ import annotations
 import sys
 import time
 from collections import deque
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from taspl_core.method.settings import from_flat
 from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.nodes.trusted_topic import TrustedTopic
@@ -67,7 +69,8 @@ class CartesianController(Node):
 
     def __init__(self) -> None:
         super().__init__("cartesian_controller")
-        p = declare_settings(self, ControllerSettings())
+        cfg = from_flat(ControllerSettings(), declare_settings(self, ControllerSettings()))
+        p = {f.name: getattr(cfg, f.name) for f in fields(cfg)}  # typed: a YAML 1 for a float
         self.joint_names = list(p["joint_names"])
         period = 1.0 / p["control_rate"]
         workspace, actions = task_geometry(p["task"], p["variant"])

@@ -11,6 +11,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import rclpy
@@ -54,6 +55,19 @@ def declare_settings(node: Node, *defaults: object) -> dict[str, Any]:
     return values
 
 
+@dataclass(frozen=True)
+class YamlParameters:
+    """For --help: the parameters a node declares from its package's config/<node>.yaml
+    (`declare_yaml_parameters`), with their descriptions."""
+
+    package: str
+    descriptions: dict[str, str]
+
+    def described(self, name: str) -> list[tuple[str, Any, str]]:
+        defaults = node_parameters(self.package, name)
+        return [(key, defaults.get(key), why) for key, why in self.descriptions.items()]
+
+
 def wants_help(argv: Sequence[str]) -> bool:
     return any(arg in ("-h", "--help") for arg in remove_ros_args(list(argv))[1:])
 
@@ -69,7 +83,8 @@ def print_help(name: str, doc: str, settings: Sequence[object] = ()) -> None:
         return
     print("\nParameters (ROS parameters; default, then why):")
     for cfg in settings:
-        for key, default, why in flat_settings(cfg):
+        rows = cfg.described(name) if isinstance(cfg, YamlParameters) else flat_settings(cfg)
+        for key, default, why in rows:
             print(f"  {key} = {default!r}\n      {why}")
 
 

@@ -15,7 +15,6 @@ from datetime import datetime
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import (
@@ -33,8 +32,9 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from taspl_core.bags.bag_io import BagFull, BagWriter, make_typestore
-from taspl_core.nodes.node_main import spin_node
+from taspl_core.bags.bag_io import BagFull, BagWriter, RecorderSettings, make_typestore
+from taspl_core.method.settings import from_flat
+from taspl_core.nodes.node_main import declare_settings, spin_node
 
 CUSTOM_MESSAGE_PACKAGES = ("taspl_msgs",)
 
@@ -78,44 +78,15 @@ def message_class(type_name: str) -> type:
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-def _descriptor(text: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text)
-
-
 class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
-        output = self.declare_parameter(
-            "output", "", _descriptor("bag folder to create; empty: bags/taspl_<date>_<time>")
-        ).value
-        self.discovery_period = self.declare_parameter(
-            "discovery_period", 0.2, _descriptor("seconds between looks for new topics")
-        ).value
-        flush_period = self.declare_parameter(
-            "flush_period",
-            1.0,
-            _descriptor("seconds between flushes to disk (bounds a SIGKILL's loss)"),
-        ).value
-        self.depth = self.declare_parameter(
-            "queue_depth", 1000, _descriptor("subscription depth per topic")
-        ).value
-        exclude = self.declare_parameter(
-            "exclude", "", _descriptor("regular expression of topics not to record")
-        ).value
-        self._exclude = re.compile(exclude) if exclude else None
-        max_mb = self.declare_parameter(
-            "max_bag_size_mb", 0.0, _descriptor("stop at this bag size, closing it whole (0: none)")
-        ).value
-        min_free_mb = self.declare_parameter(
-            "min_free_mb",
-            0.0,
-            _descriptor(
-                "stop while the disk has this much free (at least the 1.3 MB that closing takes)"
-            ),
-        ).value
-        self.warn_free_mb = self.declare_parameter(
-            "warn_free_mb", 500.0, _descriptor("warn once when the disk has less free than this")
-        ).value
+        cfg = from_flat(RecorderSettings(), declare_settings(self, RecorderSettings()))
+        self.discovery_period, self.depth = cfg.discovery_period, cfg.queue_depth
+        self.warn_free_mb = cfg.warn_free_mb
+        self._exclude = re.compile(cfg.exclude) if cfg.exclude else None
+        output, flush_period = cfg.output, cfg.flush_period
+        max_mb, min_free_mb = cfg.max_bag_size_mb, cfg.min_free_mb
 
         path = Path(output or f"bags/taspl_{datetime.now():%Y%m%d_%H%M%S}")
         try:
@@ -223,7 +194,7 @@ class Recorder(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return spin_node(Recorder, "recorder", __doc__, argv)
+    return spin_node(Recorder, "recorder", __doc__, argv, (RecorderSettings(),))
 
 
 if __name__ == "__main__":

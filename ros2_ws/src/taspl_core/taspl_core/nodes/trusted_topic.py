@@ -42,7 +42,7 @@ class TrustedTopic:
         self._read_at = -float("inf")
         self._verdict, self._why = Verdict.OBEY, ""
         self._held: Any = None
-        self._held_since = 0.0
+        self._held_since, self._held_count = 0.0, 0
         self._retry = node.create_timer(
             RETRY_S, self._judge_held, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
@@ -51,19 +51,27 @@ class TrustedTopic:
     def offer(self, msg: Any) -> None:
         verdict = self._verdict_now()
         if verdict is Verdict.OBEY:
+            self._drop_held()  # a newer message is acted on: the held one is stale
             self.act(msg)
         elif verdict is Verdict.WAIT:
-            if self._held is None:
-                self._held_since = time.monotonic()
+            if self._held is None:  # the timer runs from the first held message
+                self._held_since, self._held_count = time.monotonic(), self._count
+                self._retry.reset()
             self._held = msg
-            self._retry.reset()
         else:
-            self._refuse()
+            self._drop_held()
+            self._refuse(self._why)
 
-    def _refuse(self) -> None:
+    def _drop_held(self) -> None:
+        if self._held is not None:
+            self._held = None
+            self._retry.cancel()
+            self._refuse("a newer message came before its publisher was known")
+
+    def _refuse(self, why: str) -> None:
         self.refused += 1
         if self.refuse is not None:
-            self.refuse(self._why)
+            self.refuse(why)
 
     def _judge_held(self) -> None:
         verdict = self._verdict_now(force=True)
@@ -73,10 +81,10 @@ class TrustedTopic:
         held, self._held = self._held, None
         if held is None:
             return
-        if verdict is Verdict.OBEY:
-            self.act(held)
+        if verdict is Verdict.OBEY and self._count >= self._held_count:
+            self.act(held)  # no publisher left meanwhile: the held message was a trusted one's
         else:
-            self._refuse()
+            self._refuse(self._why or "its publisher left before it was known")
             if verdict is Verdict.WAIT:
                 self.node.get_logger().error(
                     f"holding: {self._why} after {NAME_WAIT_S:g} s; refused as untrusted"

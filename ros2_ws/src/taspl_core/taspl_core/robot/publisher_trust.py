@@ -5,9 +5,10 @@ ROS domain must not move the arm. The check reads the ROS graph (who publishes o
 topic), since the Jazzy rclpy gives a subscription callback no publisher GID
 (MessageInfo.publisher_gid came later, ros2/rclpy#1466). So while any publisher the
 node does not trust is on the topic, or a trusted name is there twice (a second graph),
-every message on it is refused and the arm holds. A publisher whose node name DDS has
-not reported yet is waited for (the message held) rather than refused: the trusted
-peer's first message often arrives before its name. Against a hostile process on the
+every message on it is refused and the arm holds. A message that comes before its
+publisher is in the graph, or before DDS has reported the publisher's node name, is
+held (the trusted peer's first message often arrives first) and obeyed only if the
+publishers, unchanged, turn out all trusted. Against a hostile process on the
 network only DDS security helps (SROS2 enclaves); see docs/safety.md.
 """
 
@@ -60,6 +61,6 @@ class PublisherTrust:
             return Verdict.REFUSE, (
                 f"{self.topic} has {', '.join(twice)} twice: a second graph on this domain?"
             )
-        if len(known) < len(publishers):
-            return Verdict.WAIT, f"{self.topic} has a publisher whose node name is not known yet"
+        if not publishers or len(known) < len(publishers):
+            return Verdict.WAIT, f"{self.topic}: a publisher's node name is not known yet"
         return Verdict.OBEY, ""

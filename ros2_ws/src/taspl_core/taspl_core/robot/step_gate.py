@@ -171,10 +171,11 @@ class StepGate:
                 "bad_delta",
                 f"delta {delta.tolist()} is not action {action}'s {self.actions[action].tolist()}",
             )
-        if not self.lockstep and 0.0 <= t - self._command_time < self.min_interval_s:
+        since = t - self._command_time
+        if not self.lockstep and (since == 0.0 or 0.0 <= since < self.min_interval_s):
             raise RejectedStep(
                 "too_soon",
-                f"step {1e3 * (t - self._command_time):.0f} ms after the last command "
+                f"step {1e3 * since:.0f} ms after the last command "
                 f"(at least {1e3 * self.min_interval_s:.0f} ms)",
             )
         if not self.state_fresh(t):

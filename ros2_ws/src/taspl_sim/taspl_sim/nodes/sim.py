@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
-from taspl_core.nodes.node_main import spin_node
+from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_core.nodes.trusted_topic import TrustedTopic
 from taspl_core.robot import JOINT_NAMES
 from taspl_msgs.msg import TaskState
@@ -143,7 +143,7 @@ class Sim(Node):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         q = np.asarray(msg.data, dtype=float)
-        now = None if self.lockstep else self.world.time
+        now = None if self.lockstep else self._sim_time_due()
         if (why := self.world.command_is_valid(q, now)) is not None:
             return self.rejections.reject(why)
         self.rejections.accepted()
@@ -167,8 +167,12 @@ class Sim(Node):
         self.substep += 1
         return self.substep % self.mocap_every == 0
 
+    def _sim_time_due(self) -> float:
+        """Real time: the simulated time now, between the physics' 10 ms advances."""
+        return self._sim0 + (time.monotonic() - self._wall0) * self.p["real_time_factor"]
+
     def _on_realtime(self) -> None:
-        due = self._sim0 + (time.monotonic() - self._wall0) * self.p["real_time_factor"]
+        due = self._sim_time_due()
         dt = self.world.model.opt.timestep
         steps = min(int((due - self.world.time) / dt), 10 * self.mocap_every)
         if steps <= 0:
@@ -244,4 +248,4 @@ class Sim(Node):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(spin_node(Sim, "sim", __doc__, argv))
+    sys.exit(spin_node(Sim, "sim", __doc__, argv, (YamlParameters("taspl_sim", PARAMETERS),)))

@@ -26,7 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from taspl_core.nodes.node_main import spin_node
+from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import TaskState
 from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, Rejections, declare, stamp, stamp_ns
 from taspl_sim.tasks.registry import make_task
@@ -143,4 +143,6 @@ class Tracker(Node):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(spin_node(Tracker, "tracker", __doc__, argv))
+    sys.exit(
+        spin_node(Tracker, "tracker", __doc__, argv, (YamlParameters("taspl_sim", PARAMETERS),))
+    )

@@ -33,6 +33,9 @@ class TaskWorld:
         task.bind(self.model)
         self.substeps = max(1, round(control_period / self.model.opt.timestep))
         self.control_period = self.substeps * self.model.opt.timestep
+        # The command guard's period: the controller's own, even where whole physics steps
+        # round this world's below it (a lockstep command is one period either way).
+        self.command_period = max(control_period, self.control_period)
         self.arm_qpos = np.array([self.model.joint(n).qposadr[0] for n in JOINT_NAMES])
         self.arm_dof = np.array([self.model.joint(n).dofadr[0] for n in JOINT_NAMES])
         self.stepper = CartesianStepper(task.workspace, self.control_period)
@@ -99,7 +102,7 @@ class TaskWorld:
             return "NaN or inf in the joint command"
         if np.any(q < self.lower) or np.any(q > self.upper):
             return "joint command beyond the joint limits"
-        dt = self.control_period
+        dt = self.command_period
         if now is not None and self._command_time is not None:
             dt = min(dt, max(now - self._command_time, 0.0))
         step = np.minimum(np.abs(q - self._command), np.abs(q - self.joint_positions()))

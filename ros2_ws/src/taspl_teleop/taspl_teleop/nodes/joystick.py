@@ -19,7 +19,7 @@ import time
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from taspl_core.nodes.node_main import spin_node
+from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.evdev_joystick import EvdevJoystick
 from taspl_teleop.joy_mapping import BadJoyInput, JoyMapping, combine
@@ -141,7 +141,9 @@ class JoystickTeleop(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return spin_node(JoystickTeleop, "joystick", __doc__, args)
+    return spin_node(
+        JoystickTeleop, "joystick", __doc__, args, (YamlParameters("taspl_teleop", PARAMETERS),)
+    )
 
 
 if __name__ == "__main__":

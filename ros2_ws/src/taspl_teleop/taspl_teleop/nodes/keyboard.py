@@ -20,7 +20,7 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import Int32
 
-from taspl_core.nodes.node_main import help_or_init
+from taspl_core.nodes.node_main import YamlParameters, help_or_init
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.keys import HeldKeys, KeyDecoder, KeyMap, glfw_key_name
 from taspl_teleop.nodes.common import (
@@ -142,7 +142,9 @@ class KeyboardTeleop(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if (early := help_or_init("keyboard", __doc__, sys.argv if args is None else args)) is not None:
+    argv = sys.argv if args is None else args
+    help_ = (YamlParameters("taspl_teleop", PARAMETERS),)
+    if (early := help_or_init("keyboard", __doc__, argv, help_)) is not None:
         return early
     node = None
     with contextlib.ExitStack() as restore:  # the terminal is put back on every way out

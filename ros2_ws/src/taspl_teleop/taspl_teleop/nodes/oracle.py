@@ -26,7 +26,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from taspl_core.algorithms.oracle_teacher import BadState, Expert, SimulatedTeacher
-from taspl_core.nodes.node_main import spin_node
+from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_core.robot.task_registry import make_task, task_names
 from taspl_msgs.msg import Correction, TaskState
 from taspl_teleop.nodes.common import (
@@ -183,7 +183,7 @@ class Oracle(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return spin_node(Oracle, "oracle", __doc__, args)
+    return spin_node(Oracle, "oracle", __doc__, args, (YamlParameters("taspl_teleop", PARAMETERS),))
 
 
 if __name__ == "__main__":
