@@ -99,6 +99,45 @@ def test_launch_file_reads_the_same_description() -> None:
     assert "generate_launch_description" in functions
 
 
+def test_the_launch_file_shuts_the_graph_down_when_a_node_ends() -> None:
+    """As bringup: each node's exit (the learner done, or a crash) is a Shutdown."""
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    calls = {
+        n.func.id
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+    }
+    assert {"OnProcessExit", "Shutdown", "RegisterEventHandler"} <= calls
+    exit_handler = next(
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "OnProcessExit"
+    )
+    assert {k.arg for k in exit_handler.keywords} == {"target_action", "on_exit"}
+    package_xml = (LAUNCH_FILE.parents[1] / "package.xml").read_text()
+    assert "<exec_depend>launch_ros</exec_depend>" in package_xml
+
+
+def test_the_launch_file_runs_and_stops_with_launchs_own_api(tmp_path: Path) -> None:
+    """Where ros2/launch is installed (a Jazzy install; not the pip wheels here)."""
+    launch = pytest.importorskip("launch", reason="ros2/launch is not installed (Jazzy only)")
+    if not hasattr(launch, "LaunchService"):  # a folder named launch, not ros2/launch
+        pytest.skip("ros2/launch is not installed (Jazzy only)")
+    pytest.importorskip("launch_ros", reason="launch_ros is not installed (Jazzy only)")
+    from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+    service = launch.LaunchService()
+    args = {"teacher": "oracle", "episodes": "1", "explore_steps": "10",
+            "checkpoint_dir": str(tmp_path)}  # fmt: skip
+    service.include_launch_description(
+        launch.actions.IncludeLaunchDescription(
+            PythonLaunchDescriptionSource(str(LAUNCH_FILE)), launch_arguments=args.items()
+        )
+    )
+    assert service.run() == 0
+    assert (tmp_path / "policy.pt").exists()  # the learner finished its episode and saved
+
+
 def test_learner_options_pass_through(tmp_path: Path) -> None:
     opts = GraphOptions(mode="relearn_dynamics", teacher="none", load="policy", episodes=3)
     specs = describe_graph(opts, share(tmp_path), task_control_rate=5.0)
@@ -189,3 +228,15 @@ def test_set_reads_numbers_yaml_11_leaves_as_text() -> None:
     assert GraphOptions(set="sim.mocap_namespace=/vrpn_mocap").overrides()["sim"] == {
         "mocap_namespace": "/vrpn_mocap"
     }
+
+
+def test_the_lbr_stack_preset_names_its_topics_and_keeps_speed_headroom() -> None:
+    from taspl_core.method.settings import setting_names
+    from taspl_core.robot.step_gate import ControllerSettings
+
+    preset = LAUNCH_FILE.parents[1] / "config" / "lbr_fri_ros2_stack.yaml"
+    params = yaml.safe_load(preset.read_text())["cartesian_controller"]["ros__parameters"]
+    assert params["command_topic"] == "/lbr/forward_position_controller/commands"
+    assert params["joint_states_topic"] == "/lbr/joint_states"
+    assert 0.0 < params["speed_scale"] <= 0.9
+    assert set(params) <= setting_names(ControllerSettings())

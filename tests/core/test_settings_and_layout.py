@@ -156,3 +156,11 @@ def test_the_library_imports_no_ros_outside_its_nodes() -> None:
         }
         ros = roots & {"rclpy", "taspl_msgs", "rosidl_runtime_py", "std_msgs", "sensor_msgs"}
         assert not ros, f"{path.relative_to(PACKAGE)} imports {sorted(ros)}"
+
+
+def test_nodes_are_thin_every_node_file_under_250_lines_the_learner_under_200() -> None:
+    nodes = sorted(PACKAGE.parents[1].glob("*/*/nodes/*.py"))
+    assert len(nodes) > 10
+    lines = {p.relative_to(PACKAGE.parents[1]): len(p.read_text().splitlines()) for p in nodes}
+    assert all(n < 250 for n in lines.values()), {str(p): n for p, n in lines.items() if n >= 250}
+    assert lines[Path("taspl_core/taspl_core/nodes/learner.py")] < 200

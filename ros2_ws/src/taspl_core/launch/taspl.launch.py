@@ -1,7 +1,8 @@
 """ros2 launch taspl_core taspl.launch.py task:=car_balance teacher:=oracle mode:=teach
 
 The same graph as the `bringup` command, from the same description
-(taspl_core.graph.description): every GraphOptions field is a launch argument. The
+(taspl_core.graph.description): every GraphOptions field is a launch argument, and
+when any node ends the whole launch shuts down, as bringup stops its graph. The
 keyboard teacher needs a terminal of its own, so it is not launched here:
 run `ros2 run taspl_teleop keyboard` in another terminal.
 """
@@ -11,7 +12,15 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    LogInfo,
+    OpaqueFunction,
+    RegisterEventHandler,
+    SetEnvironmentVariable,
+    Shutdown,
+)
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -31,21 +40,23 @@ def _nodes(context):
                 LogInfo(msg=f"run `ros2 run {spec.package} {spec.executable}` in its own terminal")
             )
             continue
-        actions.append(
-            Node(
-                package=spec.package,
-                executable=spec.executable,
-                name=spec.name,
-                arguments=list(spec.arguments),
-                parameters=[
-                    *(str(f) for f in spec.param_files),
-                    spec.parameters,
-                    *(str(f) for f in spec.user_files),
-                    spec.overrides,
-                ],
-                output="screen",
-            )
+        node = Node(
+            package=spec.package,
+            executable=spec.executable,
+            name=spec.name,
+            arguments=list(spec.arguments),
+            parameters=[
+                *(str(f) for f in spec.param_files),
+                spec.parameters,
+                *(str(f) for f in spec.user_files),
+                spec.overrides,
+            ],
+            output="screen",
         )
+        # As bringup does: when any node ends (the learner's episodes done, or a crash),
+        # the whole graph shuts down; `ros2 launch` exits non-zero if one failed.
+        stop = OnProcessExit(target_action=node, on_exit=[Shutdown(reason=f"{spec.name} ended")])
+        actions += [node, RegisterEventHandler(stop)]
     return actions
 
 

@@ -158,6 +158,17 @@ class StateSpaceTeacher:
         self.t = 0
         self.corrections = 0
 
+    def wanted(self, s: np.ndarray) -> int:
+        """The action b the teacher wants at `s` (the expert's motion, as near as this env
+        allows): playing it is the teacher's own policy, the most its pupil can learn."""
+        return self._best(s)[0]
+
+    def _best(self, s: np.ndarray) -> tuple[int, np.ndarray]:
+        desired = self.desired(s, self.expert(s))[self.observed]
+        outcomes = np.array([self.actual(s, a) for a in range(self.spec.num_actions)])
+        outcomes = outcomes[:, self.observed]
+        return int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1))), outcomes
+
     def probability(self) -> float:
         return self.cfg.p0 * float(np.exp(-self.cfg.beta * self.t))
 
@@ -168,10 +179,7 @@ class StateSpaceTeacher:
         h = np.zeros(self.observed.size, dtype=np.int8)
         if not attentive:
             return h
-        desired = self.desired(s, self.expert(s))[self.observed]
-        outcomes = np.array([self.actual(s, a) for a in range(self.spec.num_actions)])
-        outcomes = outcomes[:, self.observed]
-        best = int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1)))
+        best, outcomes = self._best(s)
         diff = outcomes[best] - outcomes[a_agent]
         h = (np.sign(diff) * (np.abs(diff) > self.band)).astype(np.int8)
         if h.any():

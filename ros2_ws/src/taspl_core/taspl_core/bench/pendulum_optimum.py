@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from taspl_core.algorithms.evaluation import eval_seeds
-from taspl_core.algorithms.teachers import pendulum_expert
+from taspl_core.algorithms.teachers import make_teacher, pendulum_expert
 from taspl_core.bench.runner import Variant, reuse_seed
 from taspl_core.envs.gym_tasks import ORIGINAL, TaskEnv, env_defaults, get_task
+from taspl_core.envs.run_config import TeacherConfig
 
 ENV = "Pendulum-v1"
 
@@ -128,6 +129,15 @@ def play(act, starts: list[int], variant: str = ORIGINAL) -> np.ndarray:
     return np.array(returns)
 
 
+def teacher_policy(variant: str = ORIGINAL):
+    """The simulated teacher's own policy in `variant`: the action it wants each step (the
+    expert's motion of the original, as near as `variant` allows)."""
+    teacher = make_teacher(
+        TaskEnv(ENV, variant), TaskEnv(ENV), TeacherConfig(), np.random.default_rng(0)
+    )
+    return lambda s, t: teacher.wanted(s)
+
+
 def _stats(x: np.ndarray) -> str:
     return f"{x.mean():.1f} ± {x.std():.1f}"
 
@@ -140,20 +150,30 @@ def reuse_starts(variant: str, runs: int, episodes: int) -> list[int]:
 
 
 def _variants_table(names: list[str], runs: int, episodes: int) -> None:
-    """The optimum in each changed environment, from the bench's reuse evaluation starts."""
+    """The optimum and the teacher's own return in each environment, from the starts the
+    bench evaluates on there, beside the bench's target."""
     print(
-        "| modification | bench target | dynamic programming, its value estimate | played | target from played |"
+        "| environment | dynamic programming, its value estimate | played | the teacher's "
+        "policy | teacher from the optimum | bench target | target from the teacher |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for name in names:
         env = TaskEnv(ENV, name)
         optimum = GridPolicy(PendulumModel.of(env))
-        starts = reuse_starts(name, runs, episodes)
+        starts = (
+            [s for run in range(runs) for s in eval_seeds(run, episodes)]
+            if name == ORIGINAL
+            else reuse_starts(name, runs, episodes)
+        )
         estimate = np.array([optimum.value(env.reset(seed=s)) for s in starts])
         played = play(optimum, starts, name)
+        teacher = play(teacher_policy(name), starts, name)
         target = env_defaults(ENV).target(name)
-        gap = target / played.mean() - 1.0
-        print(f"| {name} | {target:g} | {_stats(estimate)} | {_stats(played)} | {gap:+.1%} |")
+        print(
+            f"| {name} | {_stats(estimate)} | {_stats(played)} | {_stats(teacher)} | "
+            f"{teacher.mean() / played.mean() - 1.0:+.1%} | {target:g} | "
+            f"{target / teacher.mean() - 1.0:+.1%} |"
+        )
 
 
 def main() -> None:
@@ -164,10 +184,14 @@ def main() -> None:
     )
     args = parser.parse_args()
     known = list(get_task(ENV).variants)
-    variants = known if args.variant == ["all"] else args.variant
-    unknown = [name for name in variants if name not in known]
+    variants = (
+        [ORIGINAL, *(v for v in known if v != ORIGINAL)]
+        if args.variant == ["all"]
+        else args.variant
+    )
+    unknown = [name for name in variants if name not in (ORIGINAL, *known)]
     if unknown:
-        parser.error(f"unknown variant {unknown[0]!r}; valid: {', '.join(known)}")
+        parser.error(f"unknown variant {unknown[0]!r}; valid: {ORIGINAL}, {', '.join(known)}")
     env = TaskEnv(ENV)
     optimum = GridPolicy(PendulumModel.of(env))
     zero = get_task(ENV).action_levels.index(0.0)
@@ -180,6 +204,7 @@ def main() -> None:
     for name, act in (
         ("dynamic programming, played", optimum),
         ("closed-form expert (the teacher's)", lambda s, t: pendulum_expert(s)),
+        ("the teacher's own policy (its pupil's ceiling)", teacher_policy()),
         ("zero torque", lambda s, t: zero),
     ):
         print(f"| {name} | {' | '.join(_stats(play(act, c)) for c in columns)} |")

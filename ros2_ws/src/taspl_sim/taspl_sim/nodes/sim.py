@@ -183,9 +183,8 @@ class Sim(Node):
 
     def _check_physics(self) -> None:
         """Never let a diverged simulation run on: reset it, say so."""
-        if not (
-            np.isfinite(self.world.data.qpos).all() and np.isfinite(self.world.data.qvel).all()
-        ):
+        data = self.world.data
+        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             self.get_logger().error("the simulation diverged; resetting the episode")
             self._reset(-1)
 
@@ -194,10 +193,9 @@ class Sim(Node):
         self._publish_poses()
 
     def _publish_joints(self) -> None:
-        msg = self._joint_msg
+        msg, w = self._joint_msg, self.world
         msg.header.stamp = stamp(self.now_ns())
-        msg.position = self.world.joint_positions().tolist()
-        msg.velocity = self.world.joint_velocities().tolist()
+        msg.position, msg.velocity = w.joint_positions().tolist(), w.joint_velocities().tolist()
         self.joint_pub.publish(msg)
 
     def _publish_poses(self) -> None:
