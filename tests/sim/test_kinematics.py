@@ -109,3 +109,39 @@ def test_stepper_rejects_a_bad_delta() -> None:
         stepper.step(np.array([0.0, np.nan, 0.0]))
     with pytest.raises(ValueError):
         stepper.step(np.array([0.0, 0.0]))
+
+
+def test_an_iiwa14_is_commanded_within_its_own_limits() -> None:
+    """The iiwa 14's A4 allows 75 deg/s where the iiwa 7's allows 130: a controller told
+    robot_model iiwa14 never asks for more, even at full budget."""
+    from taspl_core.robot import CartesianStepper, DlsIk
+    from taspl_core.robot.cartesian import Workspace
+    from taspl_core.robot.iiwa import MODELS, iiwa_model
+
+    assert (
+        MODELS["iiwa14"].speed_limits_deg[3] == 75.0
+        and MODELS["iiwa7"].speed_limits_deg[3] == 130.0
+    )
+    i14 = IiwaKinematics(model="iiwa14")
+    np.testing.assert_allclose(
+        i14.fk(np.zeros(7)).position, [0, 0, 0.36 + 0.42 + 0.40 + 0.126 + 0.06]
+    )
+    period = 0.01
+    space = Workspace(np.array([0.3, -0.3, 0.2]), np.array([0.8, 0.3, 0.8]))
+    speeds = {}
+    for model in ("iiwa7", "iiwa14"):
+        kin = IiwaKinematics(model=model)
+        stepper = CartesianStepper(space, period, ik=DlsIk(kin))
+        stepper.reset(NOMINAL_Q)
+        q0, fastest = stepper.q.copy(), np.zeros(7)
+        for _ in range(30):  # 5 cm a step asks far more than any joint can do
+            q1 = stepper.step(np.array([0.0, 0.0, -0.05])).q
+            fastest = np.maximum(fastest, np.abs(q1 - q0) / period)
+            q0 = q1
+        assert np.all(fastest <= kin.speed_limits + 1e-9), np.degrees(fastest)
+        speeds[model] = np.degrees(fastest)
+    limits14 = np.array(MODELS["iiwa14"].speed_limits_deg)
+    assert (speeds["iiwa14"] / limits14).max() > 0.99  # its own limits bound the motion
+    assert np.any(speeds["iiwa7"] > limits14 + 1.0)  # the iiwa 7's would overdrive an iiwa 14
+    with pytest.raises(ValueError, match="unknown robot_model 'iiwa9'; known: iiwa7, iiwa14"):
+        iiwa_model("iiwa9")

@@ -55,7 +55,7 @@ from taspl_core.method.settings import from_flat
 from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.nodes.trusted_topic import TrustedTopic
-from taspl_core.robot import CartesianStepper, StepResult
+from taspl_core.robot import CartesianStepper, DlsIk, IiwaKinematics, StepResult
 from taspl_core.robot.step_gate import ControllerSettings, RejectedStep, StepGate, task_geometry
 from taspl_msgs.msg import StepCommand
 
@@ -74,7 +74,8 @@ class CartesianController(Node):
         self.joint_names = list(p["joint_names"])
         period = 1.0 / p["control_rate"]
         workspace, actions = task_geometry(p["task"], p["variant"])
-        stepper = CartesianStepper(workspace, period, speed_scale=p["speed_scale"])
+        ik = DlsIk(IiwaKinematics(model=p["robot_model"]))
+        stepper = CartesianStepper(workspace, period, ik=ik, speed_scale=p["speed_scale"])
         self.gate = StepGate(
             stepper,
             actions,
@@ -125,7 +126,7 @@ class CartesianController(Node):
             f"cartesian controller for {p['task']} ({p['variant']}): {len(actions)} actions, "
             f"workspace {np.round(workspace.lower, 3).tolist()}.."
             f"{np.round(workspace.upper, 3).tolist()}; {p['step_topic']} -> "
-            f"{p['command_topic']}"
+            f"{p['command_topic']}; {p['robot_model']} at {p['speed_scale']:g} of its speed limits"
         )
 
     def _on_incompatible(self, event: Any) -> None:

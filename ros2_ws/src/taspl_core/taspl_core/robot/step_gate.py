@@ -30,6 +30,9 @@ class ControllerSettings:
     control_rate: float = setting(
         20.0, "steps per second (Hz): a command moves a joint at most its limit / control_rate"
     )
+    robot_model: str = setting(
+        "iiwa7", "the arm: iiwa7 or iiwa14 (its kinematics and limits; the simulator is an iiwa7)"
+    )
     speed_scale: float = setting(1.0, "fraction of the joint speed limits a command may use")
     min_step_interval: float = setting(
         0.8,
