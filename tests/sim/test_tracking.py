@@ -169,3 +169,37 @@ def test_partner_samples_stay_bounded_while_the_reference_body_is_away() -> None
     assert len(frames._streams["b"].stamps) <= 6
     t = 9_999 * 10_000_000 - 300_000  # 0.3 ms before b's newest: paired with it at once
     assert frames.add("a", t, "a") == [(t, {"a": "a", "b": 9_999})]
+
+
+def test_a_base_away_from_the_mocap_origin_gives_the_same_states() -> None:
+    """The cell's mocap world is not the robot's: the base 1 m away and turned 90 degrees.
+    With base_in_mocap the tracker measures in the base's frame, as in the simulator."""
+    from scipy.spatial.transform import Rotation
+
+    from taspl_sim.tracking import BaseFrame
+
+    task, samples, _ = _episode("object_pulling", ticks=40)
+    turn, shift = Rotation.from_euler("z", 90, degrees=True), np.array([1.0, 2.0, 0.1])
+
+    def seen_by_mocap(p, q):
+        return turn.apply(p) + shift, (turn * Rotation.from_quat(q, scalar_first=True)).as_quat(
+            scalar_first=True
+        )
+
+    base = BaseFrame([*shift, *turn.as_quat(scalar_first=True)])
+    moved = [[(b, t, *base.apply(*seen_by_mocap(p, q))) for b, t, p, q in f] for f in samples]
+    direct = _run(StateEstimator(task, PERIOD), samples)
+    through = _run(StateEstimator(task, PERIOD), moved)
+    assert sorted(direct) == sorted(through)
+    np.testing.assert_allclose(
+        [through[t] for t in sorted(direct)], [direct[t] for t in sorted(direct)], atol=1e-9
+    )
+    wrong = _run(
+        StateEstimator(task, PERIOD),
+        [[(b, t, *seen_by_mocap(p, q)) for b, t, p, q in f] for f in samples],
+    )
+    assert not np.allclose(
+        [wrong[t] for t in sorted(direct)], [direct[t] for t in sorted(direct)], atol=1e-3
+    )
+    with pytest.raises(ValueError, match="base_in_mocap needs x, y, z, qw, qx, qy, qz"):
+        BaseFrame([0.0, 0.0, 0.0])

@@ -13,3 +13,4 @@ tracker:
     status_period_s: 1.0         # wall seconds between /diagnostics (frames, drops, missing bodies)
     reliable: true               # true: reliable QoS (lockstep); false: sensor-data QoS (real mocap)
     state_topic: /taspl/state
+    base_in_mocap: [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]  # robot base in the mocap world: x y z qw qx qy qz

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from taspl_sim.frames import FrameAssembler
 from taspl_sim.tasks.base import RobotTask
@@ -26,6 +27,31 @@ MAX_WAIT_S = 0.05
 def pose_topic(namespace: str, body: str) -> str:
     """vrpn_mocap-style topic of one rigid body: <namespace>/<body>/pose."""
     return f"{namespace.rstrip('/')}/{body}/pose"
+
+
+class BaseFrame:
+    """Poses from the mocap system's world into the robot base's frame, the frame the tasks
+    measure in (the simulator puts the base at its world origin). `base_in_mocap` is the
+    base's pose in the mocap world: x, y, z (m), qw, qx, qy, qz."""
+
+    def __init__(self, base_in_mocap: Sequence[float]) -> None:
+        v = np.asarray(base_in_mocap, dtype=float)
+        if v.shape != (7,) or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 0.5:
+            raise ValueError(
+                f"base_in_mocap needs x, y, z, qw, qx, qy, qz (a unit quaternion), got {list(v)}"
+            )
+        self.translation = v[:3]
+        self.to_base = Rotation.from_quat(v[3:], scalar_first=True).inv()
+        self.identity = bool(np.allclose(v, [0, 0, 0, 1, 0, 0, 0]))
+
+    def apply(self, position: np.ndarray, quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.identity:
+            return position, quat_wxyz
+        p = self.to_base.apply(np.asarray(position, dtype=float) - self.translation)
+        q = (self.to_base * Rotation.from_quat(quat_wxyz, scalar_first=True)).as_quat(
+            scalar_first=True
+        )
+        return p, q
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import TaskState
 from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, Rejections, declare, stamp, stamp_ns
 from taspl_sim.tasks.registry import make_task
-from taspl_sim.tracking import StateEstimator, pose_topic
+from taspl_sim.tracking import BaseFrame, StateEstimator, pose_topic
 
 PARAMETERS = {
     "task": "car_balance or object_pulling: which bodies and how they make the state",
@@ -46,6 +46,8 @@ PARAMETERS = {
     "status_period_s": "wall seconds between DiagnosticArrays on /diagnostics",
     "reliable": "reliable transient-local QoS (lockstep) instead of sensor-data QoS",
     "state_topic": "where the TaskState goes",
+    "base_in_mocap": "the robot base's pose in the mocap world, x y z qw qx qy qz: poses are "
+    "measured in the base's frame (identity: the base at the mocap origin, as in the sim)",
 }
 
 
@@ -68,6 +70,7 @@ class Tracker(Node):
             seed=p["noise_seed"],
             sync_ns=round(p["sync_tolerance_s"] * 1e9),
         )
+        self.base = BaseFrame(p["base_in_mocap"])
         self.rejections = Rejections(self, "~/rejected_poses", "pose")
         qos = LOCKSTEP_QOS if p["reliable"] else SENSOR_QOS
         self.state_pub = self.create_publisher(TaskState, p["state_topic"], qos)
@@ -101,7 +104,8 @@ class Tracker(Node):
         self.rejections.accepted()
         t_ns = stamp_ns(msg.header.stamp)
         self.last_seen[body] = max(t_ns, self.last_seen.get(body, t_ns))
-        for est in self.estimator.add(body, t_ns, position, quat / norm):
+        position, quat = self.base.apply(position, quat / norm)
+        for est in self.estimator.add(body, t_ns, position, quat):
             self.state_pub.publish(
                 TaskState(
                     header=Header(stamp=stamp(est.stamp_ns), frame_id="world"),
