@@ -294,3 +294,22 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
     assert int(status()["frames"]) >= 90
     log = tracker.log()
     assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log
+
+
+def test_the_tracker_says_where_the_robot_base_is(graph) -> None:
+    """base_in_mocap goes to /tf_static (mocap world -> lbr_link_0) where tf2_msgs exists (a
+    Jazzy install); the pip set-up has none, and the tracker says so in one line."""
+    args = ["tracker", "--ros-args", "-p", "base_in_mocap:=[0.8, -0.2, 0.0, 1.0, 0.0, 0.0, 0.0]"]
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        tracker = graph.spawn(args)
+        tracker.wait_for_log("tf2_msgs is not installed: the base transform is not on /tf_static")
+        return
+    static = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with graph.subscription(TFMessage, "/tf_static", static) as tf:
+        graph.spawn(args).wait_for_log("tracking")
+        graph.wait_until(lambda: bool(tf), 20, "/tf_static")
+    t = tf[-1].transforms[0]
+    assert (t.header.frame_id, t.child_frame_id) == ("world", "lbr_link_0")
+    assert (t.transform.translation.x, t.transform.translation.y) == (0.8, -0.2)

@@ -14,3 +14,5 @@ tracker:
     reliable: true               # true: reliable QoS (lockstep); false: sensor-data QoS (real mocap)
     state_topic: /taspl/state
     base_in_mocap: [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]  # robot base in the mocap world: x y z qw qx qy qz
+    mocap_frame: world
+    base_frame: lbr_link_0

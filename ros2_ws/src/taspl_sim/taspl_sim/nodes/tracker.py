@@ -21,9 +21,10 @@ import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Header
 
 from taspl_core.nodes.node_main import YamlParameters, spin_node
@@ -48,7 +49,13 @@ PARAMETERS = {
     "state_topic": "where the TaskState goes",
     "base_in_mocap": "the robot base's pose in the mocap world, x y z qw qx qy qz: poses are "
     "measured in the base's frame (identity: the base at the mocap origin, as in the sim)",
+    "mocap_frame": "the mocap world's frame, parent of base_frame on /tf_static",
+    "base_frame": "the robot base's frame on /tf_static (lbr_fri_ros2_stack: lbr_link_0)",
 }
+
+
+STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""As tf2_ros's StaticTransformBroadcaster offers /tf_static: late joiners get it."""
 
 
 class Tracker(Node):
@@ -71,6 +78,7 @@ class Tracker(Node):
             sync_ns=round(p["sync_tolerance_s"] * 1e9),
         )
         self.base = BaseFrame(p["base_in_mocap"])
+        self._publish_base(p["base_in_mocap"], p["mocap_frame"], p["base_frame"])
         self.rejections = Rejections(self, "~/rejected_poses", "pose")
         qos = LOCKSTEP_QOS if p["reliable"] else SENSOR_QOS
         self.state_pub = self.create_publisher(TaskState, p["state_topic"], qos)
@@ -114,6 +122,22 @@ class Tracker(Node):
                     observed=self.observed,
                 )
             )
+
+    def _publish_base(self, pose: list[float], parent: str, child: str) -> None:
+        """The mocap world -> robot base transform on /tf_static, for tools (RViz, tf2)."""
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:  # the pip set-up has no tf2_msgs; a Jazzy install does
+            self.get_logger().info(
+                "tf2_msgs is not installed: the base transform is not on /tf_static"
+            )
+            return
+        t = TransformStamped(child_frame_id=child)
+        t.header.frame_id, t.header.stamp = parent, self.get_clock().now().to_msg()
+        tr, ro = t.transform.translation, t.transform.rotation
+        tr.x, tr.y, tr.z, ro.w, ro.x, ro.y, ro.z = (float(v) for v in pose)
+        self._tf_pub = self.create_publisher(TFMessage, "/tf_static", STATIC_QOS)
+        self._tf_pub.publish(TFMessage(transforms=[t]))
 
     def _publish_status(self) -> None:
         """Frames used and lost, and the bodies missing: a body is missing when the newest
