@@ -190,7 +190,9 @@ def test_a_stray_publisher_in_a_live_graph_moves_no_joint(graph, tmp_path) -> No
         graph.wait_until(lambda: len(sent) > before + 3, 20, "the controller commanding again")
     limits = IiwaKinematics().speed_limits
     assert np.all(_speeds(during) <= limits), np.degrees(_speeds(during))
-    assert np.abs(np.array(during[-1].position) - q0).max() < 0.02  # the arm held
+    # A1, which the stray commands 1 rad off and the car task never moves, held; the other
+    # joints may still finish the learner's last trusted step (the servo's lag).
+    assert abs(during[-1].position[0] - q0[0]) < 0.01
     log = bringup.log()
     assert "holding: /forward_position_controller/commands has publishers this node" in log
     assert "holding: /taspl/step has publishers this node does not trust" in log
