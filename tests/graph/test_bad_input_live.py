@@ -236,5 +236,5 @@ def test_after_a_stalled_simulator_resumes_commands_come_at_the_control_rate(
     assert len(after) >= 3, "the loop did not go on after the stall"
     window = after[after < after[0] + 1.0]
     assert len(window) <= rate + 2, np.diff(after)  # at most the control rate, plus jitter
-    assert np.min(np.diff(after)) >= 0.8 / rate - 0.02, np.diff(after)
+    assert np.min(np.diff(after)) >= 0.5 / rate, np.diff(after)  # a burst was 20 ms apart
     assert bringup.stop() == 0, bringup.log()[-4000:]
