@@ -290,7 +290,7 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
             return {}
 
         graph.wait_until(lambda: int(status().get("dropped_frames", 0)) >= 45, 10, "drops")
-    assert len(states) >= 0.05 * 100 * 0.8, len(states)  # about a state per 50 ms with both
+    assert len(states) >= 12, len(states)  # 1 s with both bodies: 20 states at 50 ms, best effort
     assert int(status()["frames"]) >= 90
     log = tracker.log()
     assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log
