@@ -36,19 +36,24 @@ def _diag(msgs: list[DiagnosticArray], name: str) -> dict[str, str]:
     return {}
 
 
-def test_bad_input_in_a_live_graph(graph, tmp_path) -> None:
-    bringup = graph.spawn(
+def _realtime_car(graph, tmp_path, *extra: str):
+    """bringup of the car in real time, executing an untaught policy, no teacher."""
+    return graph.spawn(
         [
             "bringup",
             *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
             *("--lockstep", "false", "--explore-steps", "0"),
             *("--checkpoint-dir", str(tmp_path / "ckpt")),
-            # This test injects bad steps and joint commands itself: obey any publisher.
-            *("--set", "cartesian_controller.trusted_publishers=['*']"),
-            "sim.trusted_publishers=['*']",
+            *extra,
         ],
         name="bringup",
     )
+
+
+def test_bad_input_in_a_live_graph(graph, tmp_path) -> None:
+    # This test injects bad steps and joint commands itself: obey any publisher.
+    trust_any = ("cartesian_controller.trusted_publishers=['*']", "sim.trusted_publishers=['*']")
+    bringup = _realtime_car(graph, tmp_path, "--set", *trust_any)
     corrections = graph.publisher(Correction, "/taspl/correction")
     states = graph.publisher(TaskState, "/taspl/state")
     steps = graph.publisher(StepCommand, "/taspl/step")
@@ -146,15 +151,7 @@ def test_a_stray_publisher_in_a_live_graph_moves_no_joint(graph, tmp_path) -> No
     and the controller obey no one and the arm holds; when it goes, the loop goes on."""
     from taspl_core.robot import IiwaKinematics
 
-    bringup = graph.spawn(
-        [
-            "bringup",
-            *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
-            *("--lockstep", "false", "--explore-steps", "0"),
-            *("--checkpoint-dir", str(tmp_path / "ckpt")),
-        ],
-        name="bringup",
-    )
+    bringup = _realtime_car(graph, tmp_path)
     with (
         graph.subscription(LearnerStatus, "/taspl/status") as status,
         graph.subscription(DiagnosticArray, "/diagnostics") as diagnostics,
@@ -205,15 +202,7 @@ def test_after_a_stalled_simulator_resumes_commands_come_at_the_control_rate(
     """The simulator frozen for 3 s (SIGSTOP), then let go: its backlog of states must not
     turn into a burst of commands (17 in 0.34 s before the controller limited steps per
     second)."""
-    bringup = graph.spawn(
-        [
-            "bringup",
-            *("--task", "car_balance", "--teacher", "none", "--mode", "execute"),
-            *("--lockstep", "false", "--explore-steps", "0"),
-            *("--checkpoint-dir", str(tmp_path / "ckpt")),
-        ],
-        name="bringup",
-    )
+    bringup = _realtime_car(graph, tmp_path)
     arrivals: list[float] = []
     with graph.subscription(LearnerStatus, "/taspl/status") as status:
         graph.wait_until(lambda: len(status) > 5, 90, "the learner acting in real time")

@@ -45,27 +45,24 @@ def call(graph, srv_type, name: str, request, timeout: float = 20.0):
     return future.result()
 
 
+def _learner(graph, *overrides: str):
+    """A car learner from its installed parameter files, with `-p` `overrides`."""
+    files = ("--params-file", str(CONFIG / "learner.yaml"))
+    files += ("--params-file", str(CONFIG / "learner_car_balance.yaml"))
+    return graph.spawn(
+        ["learner", "--ros-args", *files, *(x for o in overrides for x in ("-p", o))]
+    )
+
+
 @pytest.fixture
 def learner(graph, tmp_path: Path):
-    proc = graph.spawn(
-        [
-            "learner",
-            "--ros-args",
-            "--params-file",
-            str(CONFIG / "learner.yaml"),
-            "--params-file",
-            str(CONFIG / "learner_car_balance.yaml"),
-            "-p",
-            "reset_service:=''",
-            "-p",
-            "explore_steps:=0",
-            "-p",
-            "wait_for_teacher:=true",
-            "-p",
-            "teacher_timeout:=1.0",
-            "-p",
-            f"checkpoint_dir:={tmp_path / 'ckpt'}",
-        ]
+    proc = _learner(
+        graph,
+        "reset_service:=''",
+        "explore_steps:=0",
+        "wait_for_teacher:=true",
+        "teacher_timeout:=1.0",
+        f"checkpoint_dir:={tmp_path / 'ckpt'}",
     )
     proc.wait_for_log("learner ready")
     return proc
@@ -177,20 +174,7 @@ def test_a_nan_checkpoint_is_refused_at_start_and_the_folder_left_as_it_was(
     next(v for v in blob["state_dict"].values() if v.ndim == 2)[0, 0] = float("nan")
     torch.save(blob, ckpt / "policy.pt")  # through the link, into policy-0001.pt
     before = _folder(ckpt)
-    proc = graph.spawn(
-        [
-            "learner",
-            "--ros-args",
-            "--params-file",
-            str(CONFIG / "learner.yaml"),
-            "--params-file",
-            str(CONFIG / "learner_car_balance.yaml"),
-            "-p",
-            "load:=true",
-            "-p",
-            f"checkpoint_dir:={ckpt}",
-        ]
-    )
+    proc = _learner(graph, "load:=true", f"checkpoint_dir:={ckpt}")
     assert proc.popen.wait(30) == 1
     log = proc.log()
     assert "not starting: load refused" in log and "holds non-finite values" in log, log
