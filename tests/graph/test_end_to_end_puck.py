@@ -6,16 +6,17 @@ for the taught pi_o: half of the 0.49 m of a puck that is never moved (the
 untaught pi_o asks to stay). For scale: the closed-form expert acting
 through the true dynamics reaches 0.090 m (0.25 m string),
 docs/robot-world.md. The run is repeatable on one kind of CPU (fixed seeds,
-lockstep; floating point differs between CPUs): seed 0 gives 0.169 m on the
-AMD VM of sessions 1-2 and 0.172 m on an Intel one. Across seeds the taught
-pi_o spreads widely (0.17, 0.32, 0.08 m for seeds 0, 1, 2; docs/benchmarks.md),
-mostly through f.
+lockstep; floating point differs between CPUs). With the puck's learner
+settings (steer, look-ahead 2, an ensemble of five f's, the relearn bonus)
+and TEACH_EPISODES of teaching (3 of exploration among them, about the
+bench's 4000 teaching steps), seed 0 gives 0.047 m on the Intel VM; with 9
+episodes it gave 0.259 m, the f of that shorter run not yet knowing one bend
+(docs/benchmarks.md, "The puck in the graph").
 
 With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no
-corrections, is held to the same bound over the relearn episodes that follow
-(seed 0: one episode, 0.174 m / 0.167 m), then over EVAL execute episodes
-with that f, as the original was judged (seed 0, Intel VM: 0.068 m).
+corrections, is held to the same bound over the relearn episodes that follow,
+then over EVAL execute episodes with that f, as the original was judged.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from tests.graph.e2e import corrections, run_phase, with_policy_of
 pytestmark = [pytest.mark.graph, pytest.mark.learning]
 HAUSDORFF_BOUND_M = 0.25
 EVAL = 5
+TEACH_EPISODES = 12
 
 
 def mean_hausdorff(episodes: list[dict[str, str]]) -> float:
@@ -41,7 +43,8 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
     taught = run_phase(
         graph,
         online,
-        *("--task", "object_pulling", "--teacher", "oracle", "--mode", "teach", "--episodes", "9"),
+        *("--task", "object_pulling", "--teacher", "oracle", "--mode", "teach"),
+        *("--episodes", str(TEACH_EPISODES)),
     )
     assert corrections(taught) > 0
     executed = run_phase(

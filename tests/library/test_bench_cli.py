@@ -104,6 +104,9 @@ def test_reuse_fdm_grid_teaches_once_and_labels_each_reuse_strategy(tmp_path):
         (["--fdm", "magic"], "unknown FDM strategy 'magic'; valid: true, online, offline"),
         (["--env", "LunarLander-v3", "--fdm", "true"], "no true FDM"),
         (["--reuse-fdm", "magic"], "unknown FDM strategy 'magic'"),
+        (["--agent", "horizon=2"], "unknown setting(s) horizon of CartPole-v1"),
+        (["--agent", "iidm_horizon"], "--agent takes KEY=VALUE, not 'iidm_horizon'"),
+        (["--agent", "iidm_horizon=1.5"], "iidm_horizon is a whole number, not 1.5"),
     ],
 )
 def test_bad_input_lists_the_valid_choices(tmp_path, capsys, args, message):
@@ -171,3 +174,15 @@ def test_curves_draw_the_target_return_of_their_env_and_variant(tmp_path, drawn)
     (path,) = plot_curves([curve], tmp_path, targets)
     assert drawn == [500.0]
     assert path.name == "curves_CartPole-v1_fn.png" and path.stat().st_size > 1000
+
+
+def test_agent_settings_reach_the_run_by_their_flat_names() -> None:
+    from taspl_core.bench.cli import build_parser, make_specs
+
+    args = build_parser().parse_args(
+        ["--out", "x", "--agent", "iidm_horizon=2", "fdm_layers=16,16", "teacher_p0=0.5"]
+    )
+    spec = make_specs(args)[0]
+    cfg = env_defaults(spec.env, **spec.overrides)
+    assert (cfg.iidm_horizon, cfg.fdm.layers, cfg.teacher.p0) == (2, (16, 16), 0.5)
+    assert env_defaults("CartPole-v1").iidm_horizon == 1

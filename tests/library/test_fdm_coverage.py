@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from taspl_core.algorithms.rollout import dynamics_for
-from taspl_core.bench.fdm_coverage import fit, main, score, transitions
+from taspl_core.bench.fdm_coverage import dim_errors, fit, main, phases, score, transitions
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 
 
@@ -46,3 +46,19 @@ def test_an_unknown_env_is_refused_with_the_valid_ones(capsys) -> None:
         main(["--env", "Nope-v0"])
     assert err.value.code == 2
     assert "CartPole-v1" in capsys.readouterr().err
+
+
+def test_phases_split_each_episode_in_thirds_and_the_true_model_errs_on_no_dim() -> None:
+    ends = np.array([0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0], dtype=bool)
+    np.testing.assert_array_equal(phases(ends), [0, 0, 1, 1, 2, 2, 0, 1, 2, 0, 1, 2])
+    env = TaskEnv("CartPole-v1")
+    true_f = dynamics_for(env, "true", env_defaults("CartPole-v1"), np.random.default_rng(0))
+    errors = dim_errors(env, true_f, transitions(env, "random", 30, seed=5))
+    assert errors.shape == (30, 4) and errors.max() < 1e-6
+
+
+def test_the_robot_tasks_are_measured_too(capsys) -> None:
+    """`--env` takes every bench task, the puck included (its table per dim and phase)."""
+    assert main(["--env", "taspl/CarBalance-v0", "--seeds", "1", "--steps", "60"]) == 0
+    out = capsys.readouterr().out
+    assert "| random | first third |" in out and "| x | xdot |" in out

@@ -9,3 +9,11 @@ learner:
     explore_fit_updates: 5000  # as many f updates as when f also learned during exploration
     fdm_layers: [64, 64]
     fdm_online_updates: 10  # every T = 10 transitions: one f update per transition
+    # Beyond the thesis (docs/benchmarks.md, "What each setting buys on the puck", 10 seeds):
+    # a string pulls the puck only towards the tool, so the IIDM turns it where o_des lies
+    # (n(s, o_des)), looks two periods ahead (the string takes up slack), averages an
+    # ensemble of five f's and, while f relearns, seeks the actions they disagree on.
+    null_target: steer
+    iidm_horizon: 2
+    fdm_ensemble: 5
+    disagreement_bonus: 1.0

@@ -21,9 +21,9 @@ from taspl_core.algorithms.rollout import explore
 from taspl_core.algorithms.teachers import StateSpaceTeacher
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.agent import iidm_for
 from taspl_core.method.buffers import action_buffer, demo_buffer
 from taspl_core.method.dynamics import Dynamics
-from taspl_core.method.iidm import IIDM
 from taspl_core.method.models import (
     StateActionPolicy,
     TaskPolicy,
@@ -61,7 +61,7 @@ def run(
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
     explore_steps = explore(env, dynamics, seed)
-    iidm = IIDM(spec, dynamics.model)
+    iidm = iidm_for(spec, dynamics.model, cfg)
     d_actions = action_buffer(spec.state_dim, cfg.buffer_demo)
     d_obs = demo_buffer(spec.obs_dim, cfg.buffer_demo)
     phi_trainer = Trainer(agent.pi_phi, cfg.policy.lr)

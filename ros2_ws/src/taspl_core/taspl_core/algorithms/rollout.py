@@ -11,7 +11,7 @@ import numpy as np
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import true_model
-from taspl_core.method.models import ForwardModel
+from taspl_core.method.models import FDM
 from taspl_core.method.settings import AgentConfig
 
 Step = tuple[np.ndarray, int, np.ndarray, bool]
@@ -36,7 +36,7 @@ def dynamics_for(
     strategy: str,
     cfg: AgentConfig,
     rng: np.random.Generator,
-    init_from: ForwardModel | None = None,
+    init_from: FDM | None = None,
 ) -> Dynamics:
     """f by `strategy` in `env`: its true physics, a copy of `init_from` (the -init
     strategies, when given) or a fresh network (weights from torch's generator)."""

@@ -16,9 +16,9 @@ from taspl_core.algorithms.rollout import explore
 from taspl_core.algorithms.teachers import StateSpaceTeacher
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.agent import iidm_for
 from taspl_core.method.buffers import action_buffer
 from taspl_core.method.dynamics import Dynamics
-from taspl_core.method.iidm import IIDM
 from taspl_core.method.models import StateActionPolicy, Trainer, action_loss
 
 
@@ -44,7 +44,7 @@ def run(
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
     explore_steps = explore(env, dynamics, seed)
-    iidm = IIDM(spec, dynamics.model)
+    iidm = iidm_for(spec, dynamics.model, cfg)
     demos = action_buffer(spec.state_dim, cfg.buffer_demo)
     trainer = Trainer(policy, cfg.policy.lr)
     seeds = eval_seeds(seed, cfg.eval_episodes)

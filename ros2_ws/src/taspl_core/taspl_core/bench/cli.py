@@ -19,6 +19,7 @@ import sys
 from itertools import product
 from pathlib import Path
 
+import yaml
 from tqdm import tqdm
 
 from taspl_core.bench import plots, table
@@ -102,7 +103,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--teach-steps", type=int, help="override the env's teaching steps")
     p.add_argument("--reuse-steps", type=int, help="override the env's reuse steps")
     p.add_argument("--eval-episodes", type=int, help="evaluation episodes per point")
+    p.add_argument(
+        "--agent",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="the agent's settings by their flat names (AgentConfig, as the learner's "
+        "parameters), e.g. null_target=steer iidm_horizon=2 fdm_layers=64,64",
+    )
     return p
+
+
+def parse_agent_settings(items: list[str]) -> dict[str, object]:
+    """KEY=VALUE pairs as YAML scalars (2, 0.5, steer, true); a comma makes a list."""
+    settings: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--agent takes KEY=VALUE, not {item!r}")
+        parts = [yaml.safe_load(v) for v in value.split(",")]
+        settings[key] = parts if "," in value else parts[0]
+    return settings
 
 
 def _variants(env: str, names: list[str], sets: dict[str, float]) -> tuple[Variant, ...]:
@@ -114,7 +135,8 @@ def _variants(env: str, names: list[str], sets: dict[str, float]) -> tuple[Varia
 
 
 def make_specs(args: argparse.Namespace) -> list[RunSpec]:
-    overrides: dict[str, int] = dict(QUICK) if args.quick else {}
+    overrides: dict[str, object] = dict(QUICK) if args.quick else {}
+    overrides |= parse_agent_settings(args.agent)
     for key in ("teach_steps", "reuse_steps", "eval_episodes"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)

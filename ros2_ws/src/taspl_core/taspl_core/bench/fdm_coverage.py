@@ -17,6 +17,10 @@ on held-out play of each kind:
 
 Every transition counts, also those whose actions cannot be told apart (a
 lander at rest), so not even a perfect f scores an accuracy of 1.
+
+A second table says where f errs on the expert's play: the median error of
+each weighed dim, in the first, middle and last third of each episode (the
+phases of a path: the puck's start, its bends, its approach to the goal).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import torch
 
 from taspl_core.algorithms.demonstrations import NoisyExpert
 from taspl_core.algorithms.rollout import dynamics_for, explore, rollout
-from taspl_core.envs.gym_tasks import TASKS, TaskEnv, env_defaults
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names
 from taspl_core.method.dynamics import Dynamics
 from taspl_core.method.iidm import IIDM
 
@@ -82,9 +86,31 @@ def score(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> tuple[floa
     return float(np.mean(hits)), float(np.median(errors))
 
 
+PHASES = ("first third", "middle third", "last third")
+
+
+def phases(ends: np.ndarray) -> np.ndarray:
+    """For each transition, the third of its episode it falls in (0, 1, 2)."""
+    out = np.zeros(len(ends), dtype=int)
+    start = 0
+    for stop in [*np.flatnonzero(ends) + 1, len(ends)]:
+        if stop > start:
+            out[start:stop] = np.minimum(3 * np.arange(stop - start) // (stop - start), 2)
+        start = stop
+    return out
+
+
+def dim_errors(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> np.ndarray:
+    """|f(s, a) - s'| per transition and state dim, in units of delta_scale."""
+    delta = np.asarray(env.task.delta_scale)
+    return np.array(
+        [np.abs(dynamics.model(s)[a] - s2) / delta for s, a, s2 in zip(*held_out[:3], strict=True)]
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", default="LunarLander-v3", choices=list(TASKS))
+    parser.add_argument("--env", default="LunarLander-v3", choices=env_names())
     parser.add_argument("--seeds", type=int, default=5, help="f's fitted per kind of play")
     parser.add_argument("--steps", type=int, default=3000, help="held-out steps of each play")
     args = parser.parse_args(argv)
@@ -95,14 +121,29 @@ def main(argv: list[str] | None = None) -> int:
         print(f"held-out {play} play: {ends.sum()} episodes ended in {args.steps} steps")
     head = " | ".join(f"on {play} play: inverse accuracy | error" for play in PLAYS)
     print(f"\n| f fitted on | seed | {head} |\n|---|---|{'---|---|' * len(PLAYS)}")
+    fitted: dict[Play, list[Dynamics]] = {}
     for fitted_on in PLAYS:
         results = []
+        fitted[fitted_on] = []
         for seed in range(args.seeds):
             dynamics = fit(env, fitted_on, seed)
+            fitted[fitted_on].append(dynamics)
             results.append([v for p in PLAYS for v in score(env, dynamics, held_out[p])])
             print(f"| {fitted_on} | {seed} | {' | '.join(f'{v:.2f}' for v in results[-1])} |")
         mean = np.mean(results, axis=0)
         print(f"| {fitted_on} | mean | {' | '.join(f'{v:.2f}' for v in mean)} |")
+    weighed = [i for i, w in enumerate(env.spec.weights) if w > 0]
+    names = [env.spec.state_names[i] for i in weighed]
+    phase = phases(held_out["expert"][3])
+    print(f"\nOn the expert's play, median |error| per dim (delta_scale units), {args.seeds} f's:")
+    print(f"\n| f fitted on | phase | {' | '.join(names)} |\n|---|---|{'---|' * len(names)}")
+    for fitted_on in PLAYS:
+        errors = np.mean(
+            [dim_errors(env, f, held_out["expert"]) for f in fitted[fitted_on]], axis=0
+        )
+        for k, label in enumerate(PHASES):
+            row = np.median(errors[phase == k][:, weighed], axis=0)
+            print(f"| {fitted_on} | {label} | {' | '.join(f'{v:.2f}' for v in row)} |")
     env.close()
     return 0
 

@@ -56,8 +56,8 @@ class RunSpec:
     fdm: str
     seed: int
     variants: tuple[Variant, ...] = ()
-    overrides: dict[str, int] = field(default_factory=dict)
-    """EnvDefaults overrides, e.g. teach_steps, reuse_steps, eval_episodes."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """EnvDefaults overrides by flat name, e.g. teach_steps, eval_episodes, iidm_horizon."""
     reuse_fdm: str = ""
     """FDM strategy in the changed environments when it differs from `fdm` (Fig. 6-9:
     the policy taught one way, only f obtained another way)."""
@@ -69,6 +69,7 @@ class RunSpec:
     def validate(self) -> RunSpec:
         check_algorithm(self.algorithm)
         task = get_task(self.env)
+        env_defaults(self.env, **self.overrides)
         for strategy in (self.fdm, self.changed_fdm):
             check_strategy(strategy)
             if strategy == "true" and not task.has_true_dynamics:

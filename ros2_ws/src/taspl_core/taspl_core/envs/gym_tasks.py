@@ -18,7 +18,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -27,7 +27,7 @@ import numpy as np
 from gymnasium.envs.box2d import lunar_lander
 
 from taspl_core.envs.run_config import EnvDefaults
-from taspl_core.method.settings import NetConfig
+from taspl_core.method.settings import NetConfig, from_flat, setting_names
 from taspl_core.method.task_spec import TaskSpec
 
 ORIGINAL = "original"
@@ -422,7 +422,9 @@ def env_defaults(env: str, **overrides: object) -> EnvDefaults:
     defaults = ENV_DEFAULTS.get(env) or get_task(env).defaults
     if defaults is None:
         raise ValueError(f"environment {env!r} registers no EnvDefaults")
-    return replace(defaults, **overrides)
+    if unknown := set(overrides) - setting_names(defaults):
+        raise ValueError(f"unknown setting(s) {', '.join(sorted(unknown))} of {env}")
+    return from_flat(defaults, overrides)
 
 
 def _apply_params(env_id: str, unwrapped: gym.Env, params: dict[str, float]) -> None:

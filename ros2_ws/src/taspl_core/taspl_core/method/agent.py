@@ -37,8 +37,8 @@ import torch
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
 from taspl_core.method.dynamics import Dynamics, new_fdm
-from taspl_core.method.iidm import IIDM
-from taspl_core.method.models import ForwardModel, TaskPolicy, Trainer, policy_loss
+from taspl_core.method.iidm import IIDM, AllActionsModel
+from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
 from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
 
@@ -75,6 +75,25 @@ def new_task_policy(spec: TaskSpec, state_scale: tuple[float, ...], cfg: AgentCo
     return TaskPolicy(spec.obs_dim, cfg.policy.layers, scale, spec.e_o)
 
 
+def uncertainty_weight(cfg: AgentConfig, mode: str) -> float:
+    """The IIDM's weight on f's spread: a bonus while f relearns, else a penalty."""
+    return -cfg.disagreement_bonus if mode == "relearn_dynamics" else cfg.uncertainty_penalty
+
+
+def iidm_for(spec: TaskSpec, model: AllActionsModel, cfg: AgentConfig, mode: str = "teach") -> IIDM:
+    """The IIDM as the settings ask (null target, horizon, uncertainty weight in `mode`), for
+    the agent and for the algorithms that choose actions through f beside it (TIPS)."""
+    if cfg.null_target not in ("state", "steer"):
+        raise ValueError(f"null_target is 'state' or 'steer', not {cfg.null_target!r}")
+    return IIDM(
+        spec,
+        model,
+        steer=cfg.null_target == "steer",
+        horizon=cfg.iidm_horizon,
+        uncertainty=uncertainty_weight(cfg, mode),
+    )
+
+
 class PilotingAgent:
     def __init__(
         self,
@@ -94,12 +113,12 @@ class PilotingAgent:
         self.policy = policy
         self.policy_trainer = Trainer(policy, cfg.policy.lr)
         self.dynamics = dynamics
-        self.iidm = IIDM(spec, dynamics.model)
         self.demos = demo_buffer(spec.obs_dim, cfg.buffer_demo)
         self.observed = np.asarray(spec.observed)
         self.e_o = np.asarray(spec.e_o)
         self.after_explore = check_mode(mode)
         self.mode = "explore" if dynamics.needs_explore else self.after_explore
+        self.iidm = self._new_iidm()
         self.steps = self.explored = self.taught = 0
         self.corrections = self.ignored_corrections = 0
         self.policy_loss = float("nan")
@@ -128,8 +147,14 @@ class PilotingAgent:
         dynamics = Dynamics(spec, strategy, cfg, np.random.default_rng(seed), fdm)
         return cls(spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
 
+    def _new_iidm(self) -> IIDM:
+        return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode)
+
+    def _uncertainty(self) -> float:
+        return uncertainty_weight(self.cfg, self.mode)
+
     @property
-    def fdm(self) -> ForwardModel | None:
+    def fdm(self) -> FDM | None:
         return self.dynamics.fdm
 
     @property
@@ -139,17 +164,20 @@ class PilotingAgent:
     def set_mode(self, mode: str) -> None:
         self.learn()
         self.mode = check_mode(mode)
+        self.iidm.uncertainty = self._uncertainty()
         if mode != "explore":
             self.after_explore = mode
 
     def reset_dynamics(self) -> None:
         """Forget f and E: learn the dynamics of a changed world from the start."""
         self.dynamics.reset()
-        self.iidm = IIDM(self.spec, self.dynamics.model)
+        self.iidm = self._new_iidm()
 
     def decide(self, s: np.ndarray) -> int:
-        """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation)."""
-        return self.iidm(s, self.policy.predict(s[self.observed]))
+        """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
+        execute would choose it, without the bonus with which relearn_dynamics explores."""
+        o_des = self.policy.predict(s[self.observed])
+        return self.iidm(s, o_des, uncertainty_weight(self.cfg, "execute"))
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it
@@ -268,7 +296,7 @@ class PilotingAgent:
             self.policy_trainer = Trainer(self.policy, self.cfg.policy.lr)
         if "fdm" in models:
             self.dynamics.use(models["fdm"])
-            self.iidm = IIDM(self.spec, self.dynamics.model)
+            self.iidm = self._new_iidm()
         return loaded
 
     def _models(self, which: str) -> list[tuple[str, object, str]]:

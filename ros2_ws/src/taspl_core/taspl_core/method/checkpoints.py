@@ -19,22 +19,24 @@ from pathlib import Path
 
 import torch
 
-from taspl_core.method.models import ForwardModel, StateActionPolicy, TaskPolicy
+from taspl_core.method.models import FdmEnsemble, ForwardModel, StateActionPolicy, TaskPolicy
 
 FORMAT = 1
-Model = TaskPolicy | ForwardModel | StateActionPolicy
+Model = TaskPolicy | ForwardModel | FdmEnsemble | StateActionPolicy
 
 
 def _meta(model: Model) -> dict:
     if isinstance(model, TaskPolicy):
         return {"kind": "policy", "obs_dim": model.obs_dim, "hidden": list(model.hidden)}
-    if isinstance(model, ForwardModel):
+    if isinstance(model, ForwardModel | FdmEnsemble):
+        members = len(model.members) if isinstance(model, FdmEnsemble) else 1
         return {
             "kind": "fdm",
             "state_dim": model.state_dim,
             "num_actions": model.num_actions,
             "action_dim": model.action_dim,
             "hidden": list(model.hidden),
+            "members": members,
         }
     return {
         "kind": "state_action_policy",
@@ -173,14 +175,18 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
                 meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
             )
         elif kind == "fdm":
-            model = ForwardModel(
-                meta["state_dim"],
-                meta["num_actions"],
-                meta["hidden"],
-                state["state_scale"].tolist(),
-                state["delta_scale"].tolist(),
-                action_dim=meta["action_dim"],
-            )
+            members = [
+                ForwardModel(
+                    meta["state_dim"],
+                    meta["num_actions"],
+                    meta["hidden"],
+                    state["state_scale"].tolist(),
+                    state["delta_scale"].tolist(),
+                    action_dim=meta["action_dim"],
+                )
+                for _ in range(int(meta.get("members", 1)))
+            ]
+            model = members[0] if len(members) == 1 else FdmEnsemble(members)
         else:
             model = StateActionPolicy(
                 meta["state_dim"],

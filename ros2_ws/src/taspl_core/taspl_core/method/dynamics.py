@@ -21,7 +21,7 @@ import numpy as np
 
 from taspl_core.method.buffers import experience_buffer
 from taspl_core.method.iidm import AllActionsModel
-from taspl_core.method.models import ForwardModel, Trainer, fdm_loss
+from taspl_core.method.models import FDM, FdmEnsemble, ForwardModel, Trainer, fdm_loss
 from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
 
@@ -36,9 +36,16 @@ def check_strategy(name: str) -> str:
 
 def new_fdm(
     spec: TaskSpec, state_scale: tuple[float, ...], delta_scale: tuple[float, ...], cfg: AgentConfig
-) -> ForwardModel:
-    """A fresh f for `spec` (weights from torch's generator as it stands)."""
-    return ForwardModel(spec.state_dim, spec.num_actions, cfg.fdm.layers, state_scale, delta_scale)
+) -> FDM:
+    """A fresh f for `spec`, one model or cfg.fdm_ensemble of them (weights from torch's
+    generator as it stands, member after member)."""
+    if cfg.fdm_ensemble < 1:
+        raise ValueError(f"fdm_ensemble is the number of forward models, >= 1: {cfg.fdm_ensemble}")
+    members = [
+        ForwardModel(spec.state_dim, spec.num_actions, cfg.fdm.layers, state_scale, delta_scale)
+        for _ in range(cfg.fdm_ensemble)
+    ]
+    return members[0] if len(members) == 1 else FdmEnsemble(members)
 
 
 class Dynamics:
@@ -50,7 +57,7 @@ class Dynamics:
         strategy: str,
         cfg: AgentConfig,
         rng: np.random.Generator,
-        fdm: ForwardModel | None = None,
+        fdm: FDM | None = None,
         true_model: AllActionsModel | None = None,
     ) -> None:
         self.spec = spec
@@ -64,7 +71,7 @@ class Dynamics:
         if strategy == "true":
             if true_model is None:
                 raise ValueError("the 'true' FDM strategy needs the environment's own model")
-            self.fdm: ForwardModel | None = None
+            self.fdm: FDM | None = None
             self.model: AllActionsModel = true_model
             return
         if fdm is None:
@@ -72,7 +79,7 @@ class Dynamics:
         self._initial = copy.deepcopy(fdm)
         self._bind(fdm)
 
-    def _bind(self, fdm: ForwardModel) -> None:
+    def _bind(self, fdm: FDM) -> None:
         self.fdm = fdm
         self.trainer = Trainer(fdm, self.cfg.fdm.lr)
         self.model = fdm.predict_all
@@ -110,13 +117,18 @@ class Dynamics:
             self.fit(self.cfg.fdm_online_updates)
 
     def fit(self, updates: int) -> float:
-        """`updates` gradient steps of f on batches of E."""
+        """`updates` gradient steps of f on batches of E (an ensemble: a batch per member)."""
+        members = len(self.fdm.members) if isinstance(self.fdm, FdmEnsemble) else 0
         for _ in range(updates):
-            s, a, s2 = self.buffer.sample(self.cfg.fdm.batch, self.rng)
+            if members:
+                batches = [self.buffer.sample(self.cfg.fdm.batch, self.rng) for _ in range(members)]
+                s, a, s2 = (np.stack(parts) for parts in zip(*batches, strict=True))
+            else:
+                s, a, s2 = self.buffer.sample(self.cfg.fdm.batch, self.rng)
             self.loss = self.trainer.step(fdm_loss(self.fdm, s, a, s2))
         return self.loss
 
-    def use(self, fdm: ForwardModel) -> None:
+    def use(self, fdm: FDM) -> None:
         """Act and learn with `fdm` from now on (a loaded checkpoint); E is kept."""
         self._bind(fdm)
 

@@ -5,7 +5,17 @@
 For a discrete action set every action is scored in one batched forward pass
 of f; for a continuous one, candidates are drawn uniformly from the action box
 (thesis §4-2). `w` masks and weighs the state dims; `n(s)` gives the target of
-the unobserved dims u (e.g. `keep_unobserved` for u_t, `fixed_prior(u_0)`).
+the unobserved dims u (e.g. `keep_unobserved` for u_t, `fixed_prior(u_0)`), or,
+where the task has one and the IIDM is asked to, `n(s, o_des)` (`steer_prior`:
+the unobserved dims o_des needs, such as the puck's string turned towards it).
+
+Two settings beyond the thesis (`AgentConfig`): `horizon` k holds each action
+for k control periods through f and scores the state after the last, so an
+action whose effect shows only after a delay (a string taking up slack) can
+win; and, with an ensemble f (`models.FdmEnsemble`), `uncertainty` adds the
+members' weighted spread to each action's cost, so the argmin avoids actions
+whose outcome f does not know (or, negative, seeks them out while f relearns).
+Angular dims are compared the short way round.
 """
 
 from __future__ import annotations
@@ -17,7 +27,10 @@ import numpy as np
 from taspl_core.method.task_spec import NullPrior, TaskSpec, TrueDynamics
 
 AllActionsModel = Callable[[np.ndarray], np.ndarray]
-"""s (state_dim,) -> next states under every discrete action (num_actions, state_dim)."""
+"""s (state_dim,) -> next states under every discrete action (num_actions, state_dim);
+given (num_actions, state_dim), one state per action, each row's next state under its
+own action (how the look-ahead holds an action). An ensemble f returns
+(members, num_actions, state_dim)."""
 
 
 def keep_unobserved(spec: TaskSpec) -> NullPrior:
@@ -37,7 +50,8 @@ def true_model(dynamics: TrueDynamics, num_actions: int) -> AllActionsModel:
     actions = np.arange(num_actions)
 
     def all_actions(s: np.ndarray) -> np.ndarray:
-        return dynamics(np.repeat(np.atleast_2d(s), num_actions, axis=0), actions)
+        s = np.asarray(s)
+        return dynamics(np.repeat(s[None], num_actions, axis=0) if s.ndim == 1 else s, actions)
 
     return all_actions
 
@@ -51,9 +65,23 @@ class IIDM:
         model: AllActionsModel,
         weights: np.ndarray | None = None,
         null_prior: NullPrior | None = None,
+        steer: bool = False,
+        horizon: int = 1,
+        uncertainty: float = 0.0,
     ):
+        """`steer`: the unobserved target from the task's n(s, o_des) (`spec.steer_prior`);
+        `horizon`: periods each action is held through f; `uncertainty`: cost per unit of
+        an ensemble f's weighted spread (negative: a bonus, to seek it out)."""
+        if horizon < 1:
+            raise ValueError(f"the IIDM's horizon is at least one control period, not {horizon}")
+        if steer and spec.steer_prior is None:
+            raise ValueError(f"{spec.name} has no n(s, o_des) (steer_prior) to steer with")
         self.spec = spec
         self.model = model
+        self.steer = steer
+        self.horizon = horizon
+        self.uncertainty = uncertainty
+        self.angular = np.asarray(spec.angular, dtype=int)
         self.observed = np.asarray(spec.observed, dtype=int)
         self.unobserved = np.asarray(spec.unobserved, dtype=int)
         w = np.asarray(spec.weights if weights is None else weights, dtype=np.float64)
@@ -76,7 +104,8 @@ class IIDM:
         t = self._target
         t[self.observed] = o_des
         if self.unobserved.size:
-            u = np.asarray(self.null_prior(s), dtype=np.float64)
+            prior = self.spec.steer_prior(s, o_des) if self.steer else self.null_prior(s)
+            u = np.asarray(prior, dtype=np.float64)
             if u.shape != (self.unobserved.size,):
                 names = [self.spec.state_names[i] for i in self.unobserved]
                 raise ValueError(
@@ -86,12 +115,32 @@ class IIDM:
             t[self.unobserved] = u
         return t
 
-    def costs(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
-        """Weighted squared distance of each action's predicted next state to the target."""
-        return ((self.target(s, o_des) - self.model(s)) ** 2) @ self.w2
+    def predict(self, s: np.ndarray) -> np.ndarray:
+        """The state after `horizon` periods under each action held, as f predicts it."""
+        pred = self.model(s)
+        for _ in range(self.horizon - 1):
+            pred = self.model(pred)
+        return pred
 
-    def __call__(self, s: np.ndarray, o_des: np.ndarray) -> int:
-        return int(np.argmin(self.costs(s, o_des)))
+    def costs(
+        self, s: np.ndarray, o_des: np.ndarray, uncertainty: float | None = None
+    ) -> np.ndarray:
+        """Weighted squared distance of each action's predicted state to the target (an
+        ensemble: of the members' mean, plus `uncertainty` (default: this IIDM's) times
+        their weighted variance)."""
+        pred = self.predict(s)
+        diff = self.target(s, o_des) - pred
+        if self.angular.size:
+            diff[..., self.angular] = np.angle(np.exp(1j * diff[..., self.angular]))
+        if pred.ndim == 2:
+            return diff**2 @ self.w2
+        mean = diff.mean(axis=0)
+        spread = ((diff - mean) ** 2).mean(axis=0) @ self.w2
+        weight = self.uncertainty if uncertainty is None else uncertainty
+        return mean**2 @ self.w2 + weight * spread
+
+    def __call__(self, s: np.ndarray, o_des: np.ndarray, uncertainty: float | None = None) -> int:
+        return int(np.argmin(self.costs(s, o_des, uncertainty)))
 
 
 class ContinuousIIDM:

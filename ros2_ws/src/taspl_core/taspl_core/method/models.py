@@ -157,6 +157,52 @@ class ForwardModel(_NumpyMirrored):
         return self.predict_candidates(s, self._eye)
 
 
+class FdmEnsemble(_NumpyMirrored):
+    """K forward models of one shape, trained on batches of their own: where they agree f
+    knows the outcome, where they spread (off the data) it does not.
+
+    `forward(s, a)` and `predict_all(s)` return one prediction per member, stacked first;
+    given states stacked per member, (K, ..., state_dim), member k predicts from s[k] (how
+    the IIDM's look-ahead follows each member's own path).
+    """
+
+    def __init__(self, members: Sequence[ForwardModel]):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError("an ensemble has at least two members")
+        first = members[0]
+        self.state_dim, self.num_actions = first.state_dim, first.num_actions
+        self.action_dim, self.hidden = first.action_dim, first.hidden
+        self.members = nn.ModuleList(members)
+        self.register_buffer("state_scale", first.state_scale.clone())
+        self.register_buffer("delta_scale", first.delta_scale.clone())
+        self._bind_numpy()
+
+    def _bind_numpy(self) -> None:
+        for m in self.members:
+            m._bind_numpy()
+
+    def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        per_member = s.dim() == 3
+        return torch.stack(
+            [
+                m(s[k] if per_member else s, a[k] if per_member else a)
+                for k, m in enumerate(self.members)
+            ]
+        )
+
+    def predict_all(self, s: np.ndarray) -> np.ndarray:
+        """(K, num_actions, state_dim): each member's next state under every action."""
+        s = np.asarray(s)
+        if s.ndim == 3:
+            return np.stack([m.predict_all(s[k]) for k, m in enumerate(self.members)])
+        return np.stack([m.predict_all(s) for m in self.members])
+
+
+FDM = ForwardModel | FdmEnsemble
+"""f: one forward model, or an ensemble of them (AgentConfig.fdm_ensemble)."""
+
+
 class StateActionPolicy(_NumpyMirrored):
     """pi_s of TIPS / BCO: state -> logits over the discrete actions."""
 
@@ -209,8 +255,9 @@ def policy_loss(policy: TaskPolicy, o: np.ndarray, o_target: np.ndarray) -> torc
     return (((policy(float_tensor(o)) - float_tensor(o_target)) / policy.e_o) ** 2).mean()
 
 
-def fdm_loss(fdm: ForwardModel, s: np.ndarray, a: np.ndarray, s_next: np.ndarray) -> torch.Tensor:
-    """MSE of the predicted change, in units of delta_scale."""
+def fdm_loss(fdm: FDM, s: np.ndarray, a: np.ndarray, s_next: np.ndarray) -> torch.Tensor:
+    """MSE of the predicted change, in units of delta_scale (an ensemble: over its members,
+    each on its own batch when s, a, s' are stacked per member)."""
     a_t = torch.as_tensor(a)
     return (((fdm(float_tensor(s), a_t) - float_tensor(s_next)) / fdm.delta_scale) ** 2).mean()
 

@@ -49,6 +49,25 @@ class AgentConfig:
     explore_fit_updates: int = setting(
         1000, "f gradient steps on the N_e samples when exploring ends (32-64 passes)"
     )
+    null_target: str = setting(
+        "state",
+        "the IIDM's target of the unobserved dims: 'state' the task's n(s) (thesis); 'steer' "
+        "its n(s, o_des), what o_des needs of them (the puck: the string turned towards it)",
+    )
+    iidm_horizon: int = setting(
+        1, "control periods the IIDM holds each action through f before it scores the outcome"
+    )
+    fdm_ensemble: int = setting(
+        1, "forward models in f (own weights and batches each); the IIDM uses their mean"
+    )
+    uncertainty_penalty: float = setting(
+        0.0, "IIDM cost per unit of the ensemble's weighted spread: avoid what f does not know"
+    )
+    disagreement_bonus: float = setting(
+        0.0,
+        "in relearn_dynamics, IIDM cost minus this per unit of the spread: seek what f does "
+        "not know yet while it relearns",
+    )
     buffer_demo: int = setting(4000, "capacity of D, the corrected pairs (o, o_hat)")
     buffer_experience: int = setting(20000, "capacity of E, the transitions (s, a, s')")
 

@@ -15,6 +15,8 @@ import numpy as np
 
 NullPrior = Callable[[np.ndarray], np.ndarray]
 """n(s): the desired value of the unobserved dims u given the full state s."""
+SteerPrior = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""n(s, o_des): the unobserved dims that the desired observation o_des needs."""
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,9 @@ class TaskSpec:
     action_values: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
     angular: tuple[int, ...] = ()
     """Dims that are angles wrapped to (-pi, pi] (the puck's bearing phi)."""
+    steer_prior: SteerPrior | None = None
+    """Optional n(s, o_des), for the IIDM's `null_target: steer` (the puck: the string taut and
+    turned the way pi_o wants the puck to go; a task with no such knowledge leaves it out)."""
 
     def __post_init__(self) -> None:
         n = len(self.state_names)

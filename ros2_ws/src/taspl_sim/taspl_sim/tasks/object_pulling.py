@@ -151,6 +151,7 @@ class ObjectPullingTask(RobotTask):
             ),
             action_values=tuple(tuple(float(v) for v in a) for a in ACTIONS),
             angular=(3,),
+            steer_prior=lambda s, o_des: self.steer(s, o_des),
         )
 
     @property
@@ -212,7 +213,13 @@ class ObjectPullingTask(RobotTask):
     def expert_direction(self, s: np.ndarray, dead_band: np.ndarray | float = 0.0) -> np.ndarray:
         return expert_direction(s, float(np.max(dead_band)))
 
+    def steer(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
+        """n(s, o_des) = [l, bearing of o_des from the puck]: the string taut and turned the
+        way the puck should go, the only way a string can pull it there."""
+        diff = np.asarray(o_des, dtype=float) - np.asarray(s, dtype=float)[..., :2]
+        reach = np.full(diff.shape[:-1], self.geometry.reach)
+        return np.stack([reach, np.arctan2(diff[..., 1], diff[..., 0])], axis=-1)
+
     def expert_null(self, s: np.ndarray) -> np.ndarray:
-        """[l, bearing of the expert's wish]: the string taut and turned where the puck should go."""
-        diff = expert_difference(s)
-        return np.array([self.geometry.reach, np.arctan2(diff[1], diff[0])])
+        """n(s, o_des) at the expert's wish: the string taut and turned where the puck should go."""
+        return self.steer(s, np.asarray(s[:2], dtype=float) + expert_difference(s))

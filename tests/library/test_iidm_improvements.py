@@ -1,0 +1,173 @@
+"""The agent's settings beyond the thesis's IIDM, each pinned on a case it must change:
+the look-ahead, the ensemble f and its uncertainty penalty, and n(s, o_des) (`steer`)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from taspl_core.method import checkpoints
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.dynamics import new_fdm
+from taspl_core.method.iidm import IIDM, true_model
+from taspl_core.method.models import FdmEnsemble, ForwardModel, Trainer, fdm_loss
+from taspl_core.method.settings import AgentConfig
+from taspl_core.method.task_spec import TaskSpec
+
+# A delayed toy: s = [x, v]; an action sets v, and x moves by the v of the step before.
+# One step after any action x has not moved, so only a look-ahead sees where it goes.
+VELOCITIES = np.array([0.0, 1.0, -1.0])
+DELAYED = TaskSpec(
+    name="delayed",
+    state_names=("x", "v"),
+    observed=(0,),
+    num_actions=3,
+    e_o=(1.0,),
+    weights=(1.0, 0.0),
+    null_prior=lambda s: np.asarray(s)[..., 1:],
+)
+
+
+def delayed_true(s: np.ndarray, a: np.ndarray) -> np.ndarray:
+    s = np.atleast_2d(s)
+    return np.stack([s[:, 0] + s[:, 1], VELOCITIES[np.asarray(a)]], axis=1)
+
+
+def test_the_look_ahead_picks_the_action_a_two_step_true_model_would() -> None:
+    model = true_model(delayed_true, 3)
+    s, o_des = np.array([0.0, 0.0]), np.array([-1.0])
+    one = IIDM(DELAYED, model)
+    two = IIDM(DELAYED, model, horizon=2)
+    assert np.ptp(one.costs(s, o_des)) == 0.0  # one step: every action looks the same
+    by_hand = [
+        np.sum((delayed_true(delayed_true(s, [a]), [a])[0, :1] - o_des) ** 2) for a in range(3)
+    ]
+    assert two(s, o_des) == int(np.argmin(by_hand)) == 2
+    assert two(s, np.array([1.0])) == 1
+
+
+def test_the_horizon_and_the_penalty_are_checked() -> None:
+    with pytest.raises(ValueError, match="at least one control period"):
+        IIDM(DELAYED, true_model(delayed_true, 3), horizon=0)
+    with pytest.raises(ValueError, match="no n\\(s, o_des\\)"):
+        IIDM(DELAYED, true_model(delayed_true, 3), steer=True)
+
+
+def test_the_uncertainty_penalty_avoids_the_action_the_members_disagree_on() -> None:
+    # Two members: action 0 lands 0.3 short for both; action 1 lands on the target on
+    # average, but one member says +1 and the other -1.
+    def members(s: np.ndarray) -> np.ndarray:
+        base = np.zeros((2, 3, 2))
+        base[:, 0, 0] = 0.7
+        base[:, 1, 0] = [2.0, 0.0]
+        base[:, 2, 0] = -1.0
+        return base
+
+    s, o_des = np.zeros(2), np.array([1.0])
+    assert IIDM(DELAYED, members)(s, o_des) == 1
+    assert IIDM(DELAYED, members, uncertainty=1.0)(s, o_des) == 0
+    # negative, a bonus: the action whose outcome f knows least (action 1 again, even when
+    # the target is where action 0 lands)
+    assert IIDM(DELAYED, members)(s, np.array([0.7])) == 0
+    assert IIDM(DELAYED, members, uncertainty=-1.0)(s, np.array([0.7])) == 1
+
+
+def _ensemble(seed: int = 0) -> FdmEnsemble:
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return FdmEnsemble([ForwardModel(2, 3, (32, 32), (1.0, 1.0), (1.0, 1.0)) for _ in range(5)])
+
+
+def test_ensemble_disagreement_rises_off_the_data() -> None:
+    rng = np.random.default_rng(0)
+    fdm = _ensemble()
+    trainer = Trainer(fdm, 0.005)
+    for _ in range(600):
+        batches = []
+        for _ in fdm.members:
+            s = np.column_stack([rng.uniform(-1, 1, 64), rng.choice(VELOCITIES, 64)])
+            a = rng.integers(3, size=64)
+            batches.append((s, a, delayed_true(s, a)))
+        s, a, s2 = (np.stack(p) for p in zip(*batches, strict=True))
+        trainer.step(fdm_loss(fdm, s, a, s2))
+
+    def spread(x: float) -> float:
+        return float(fdm.predict_all(np.array([x, 0.0])).std(axis=0).mean())
+
+    near, far = np.mean([spread(x) for x in (-0.5, 0.0, 0.5)]), spread(6.0)
+    assert far > 5 * near, (near, far)
+    # trained, the members agree with the truth on the data
+    pred = fdm.predict_all(np.array([0.5, 1.0])).mean(axis=0)
+    np.testing.assert_allclose(
+        pred, delayed_true(np.array([[0.5, 1.0]] * 3), np.arange(3)), atol=0.1
+    )
+
+
+def test_an_ensemble_checkpoint_reads_back_as_the_same_ensemble(tmp_path) -> None:
+    fdm = _ensemble()
+    checkpoints.save(tmp_path / "dynamics.pt", fdm, "delayed", DELAYED.state_names)
+    back, meta = checkpoints.load(tmp_path / "dynamics.pt", "fdm", "delayed", state_dim=2)
+    assert meta["members"] == 5 and isinstance(back, FdmEnsemble)
+    s = np.array([0.3, -1.0])
+    np.testing.assert_array_equal(back.predict_all(s), fdm.predict_all(s))
+
+
+def test_the_agent_builds_f_and_the_iidm_from_its_settings() -> None:
+    cfg = AgentConfig(fdm_ensemble=3, uncertainty_penalty=0.5, iidm_horizon=2)
+    agent = PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0), cfg, seed=0)
+    assert isinstance(agent.fdm, FdmEnsemble) and len(agent.fdm.members) == 3
+    assert agent.iidm.horizon == 2 and agent.iidm.uncertainty == 0.5
+    bonus = PilotingAgent.create(
+        DELAYED, (1.0, 1.0), (1.0, 1.0), dataclasses.replace(cfg, disagreement_bonus=2.0)
+    )
+    bonus.set_mode("relearn_dynamics")
+    assert bonus.iidm.uncertainty == -2.0  # seeks f's spread while f relearns
+    bonus.set_mode("execute")
+    assert bonus.iidm.uncertainty == 0.5
+    assert agent.iidm.predict(np.zeros(2)).shape == (3, 3, 2)
+    rng = np.random.default_rng(1)
+    for _ in range(cfg.explore_steps + 30):  # explore, fit, then act through the IIDM
+        s = np.array([rng.uniform(-1, 1), rng.choice(VELOCITIES)])
+        d = agent.act(s)
+        agent.observe(delayed_true(s, [d.action])[0])
+    assert agent.mode == "teach" and np.isfinite(agent.fdm_loss)
+    with pytest.raises(ValueError, match="fdm_ensemble"):
+        new_fdm(DELAYED, (1.0, 1.0), (1.0, 1.0), dataclasses.replace(cfg, fdm_ensemble=0))
+
+
+def test_the_puck_steers_the_string_towards_o_des_only_when_asked() -> None:
+    from taspl_sim.tasks.object_pulling import ObjectPullingTask
+    from taspl_sim.tasks.world import TaskWorld
+
+    world = TaskWorld(ObjectPullingTask())
+    s = world.reset(np.random.default_rng(0))
+    spec = world.task.spec
+    model = true_model(world.true_dynamics, spec.num_actions)
+    # pi_o wants the puck to go a little to the side of the string (+90 degrees)
+    side = np.array([np.cos(s[3] + np.pi / 2), np.sin(s[3] + np.pi / 2)])
+    o_des = s[:2] + 0.02 * side
+    keep, steer = IIDM(spec, model), IIDM(spec, model, steer=True)
+    target = steer.target(s, o_des)
+    assert target[3] == pytest.approx(s[3] + np.pi / 2 - 2 * np.pi * (s[3] > np.pi / 2))
+    moved = world.task.actions[steer(s, o_des)][:2]
+    assert moved @ side > 0.004  # the tool swings the string round towards o_des
+    assert world.task.actions[keep(s, o_des)][:2] @ side < moved @ side
+
+
+def test_angles_are_compared_the_short_way_round() -> None:
+    spec = dataclasses.replace(
+        DELAYED, weights=(0.0, 1.0), null_prior=lambda s: np.array([np.pi - 0.01]), angular=(1,)
+    )
+    iidm = IIDM(spec, lambda s: np.array([[0.0, -np.pi + 0.01], [0.0, 0.5], [0.0, 3.0]]))
+    assert iidm(np.zeros(2), np.zeros(1)) == 0
+    assert iidm.costs(np.zeros(2), np.zeros(1))[0] == pytest.approx(0.02**2)
+
+
+def test_the_decision_timing_benchmark_runs_each_task_with_its_own_settings(capsys) -> None:
+    from taspl_core.bench import iidm_timing
+
+    med, p99 = iidm_timing.time_decisions("taspl/ObjectPulling-v0", 50)
+    assert 0.0 < med <= p99
