@@ -291,7 +291,9 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
 
         graph.wait_until(lambda: int(status().get("dropped_frames", 0)) >= 45, 10, "drops")
     assert len(states) >= 12, len(states)  # 1 s with both bodies: 20 states at 50 ms, best effort
-    assert int(status()["frames"]) >= 90
+    # 100 frames had both bodies; best effort on a loaded 2-core machine loses up to a third
+    # of them (69 seen once in CI). Unpaired bodies (0.6 ms apart) would count none.
+    assert int(status()["frames"]) >= 60
     log = tracker.log()
     assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log
 

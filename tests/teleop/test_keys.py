@@ -63,6 +63,15 @@ def test_keymap_per_dim_with_aliases_and_help() -> None:
     assert "xdot" in help_text and "right/d" in help_text
 
 
+def test_the_help_lists_only_the_tasks_observed_dims() -> None:
+    km = KeyMap(["right,d", "up,w", "pageup,e"], ["left,a", "down,s", "pagedown,q"])
+    assert len(km.help_lines()) == 3  # names not known yet: every pair
+    car = km.help_lines(["x", "xdot"])
+    assert len(car) == 2 and not any("pageup" in line or "dim 2" in line for line in car)
+    short = KeyMap(["right"], ["left"]).help_lines(["x_p", "y_p"])
+    assert "y_p:  no keys" in short[1]
+
+
 @pytest.mark.parametrize(
     ("more", "less"), [(["a"], ["b", "c"]), (["a,b"], ["b"]), ([" , "], ["x"])]
 )

@@ -174,10 +174,19 @@ class KeyMap:
         return self._actions.get(normalize_key(key))
 
     def help_lines(self, dim_names: Sequence[str] = ()) -> list[str]:
+        """One line per observed dim of the task once its names are known (keys for dims the
+        task does not have are left out), every key pair before that."""
+        pairs = list(zip(self.more, self.less, strict=True))
+        if dim_names:
+            pairs = pairs[: len(dim_names)]
         lines = []
-        for dim, (plus, minus) in enumerate(zip(self.more, self.less, strict=True)):
+        for dim, (plus, minus) in enumerate(pairs):
             label = dim_names[dim] if dim < len(dim_names) else f"dim {dim}"
             lines.append(f"  {label:>10}:  more {'/'.join(plus):<12} less {'/'.join(minus)}")
+        lines += [
+            f"  {name:>10}:  no keys (add a pair to more_keys and less_keys)"
+            for name in dim_names[len(pairs) :]
+        ]
         return lines
 
 
