@@ -182,6 +182,8 @@ def test_agent_settings_reach_the_run_by_their_flat_names() -> None:
     args = build_parser().parse_args(
         ["--out", "x", "--agent", "iidm_horizon=2", "fdm_layers=16,16", "teacher_p0=0.5"]
     )
+    one_layer = build_parser().parse_args(["--out", "x", "--agent", "fdm_layers=64"])
+    assert env_defaults("CartPole-v1", **make_specs(one_layer)[0].overrides).fdm.layers == (64,)
     spec = make_specs(args)[0]
     cfg = env_defaults(spec.env, **spec.overrides)
     assert (cfg.iidm_horizon, cfg.fdm.layers, cfg.teacher.p0) == (2, (16, 16), 0.5)

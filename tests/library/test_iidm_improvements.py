@@ -171,3 +171,59 @@ def test_the_decision_timing_benchmark_runs_each_task_with_its_own_settings(caps
 
     med, p99 = iidm_timing.time_decisions("taspl/ObjectPulling-v0", 50)
     assert 0.0 < med <= p99
+
+
+def test_an_ensemble_averages_angles_the_short_way_round_and_wraps_the_look_ahead() -> None:
+    spec = dataclasses.replace(
+        DELAYED, weights=(0.0, 1.0), null_prior=lambda s: np.array([0.0]), angular=(1,)
+    )
+
+    def members(s: np.ndarray) -> np.ndarray:  # action 0: both members about pi off the target
+        out = np.zeros((2, 3, 2))
+        out[:, 0, 1] = [np.pi - 0.05, -np.pi + 0.05]
+        out[:, 1, 1] = [0.3, 0.3]
+        out[:, 2, 1] = [0.5, 0.5]
+        return out
+
+    costs = IIDM(spec, members).costs(np.zeros(2), np.zeros(1))
+    assert costs[0] == pytest.approx(np.pi**2, rel=0.01)  # not 0: the members agree it is pi off
+    assert int(np.argmin(costs)) == 1
+    seen = []
+
+    def spinning(s: np.ndarray) -> np.ndarray:  # each step turns the angle by 2 rad
+        seen.append(np.array(s, dtype=float, ndmin=2)[:, 1].copy())
+        s = np.repeat(np.atleast_2d(s), 3, axis=0) if np.ndim(s) == 1 else np.array(s)
+        return s + np.array([0.0, 2.0])
+
+    IIDM(spec, spinning, horizon=3).predict(np.array([0.0, 2.0]))
+    assert all(np.all(np.abs(angles) <= np.pi) for angles in seen)  # f is fed wrapped angles
+
+
+def test_fdm_coverage_scores_an_ensemble_by_its_mean_and_checkpoints_refuse_no_members(
+    tmp_path,
+) -> None:
+    from taspl_core.bench.fdm_coverage import predict
+    from taspl_core.method.dynamics import Dynamics
+
+    fdm = _ensemble()
+    dynamics = Dynamics(
+        DELAYED, "online", AgentConfig(fdm_ensemble=5), np.random.default_rng(0), fdm
+    )
+    s = np.array([0.2, 1.0])
+    np.testing.assert_allclose(predict(dynamics, s), fdm.predict_all(s).mean(axis=0))
+    path = tmp_path / "dynamics.pt"
+    checkpoints.save(path, fdm, "delayed", DELAYED.state_names)
+    blob = torch.load(path, weights_only=True)
+    blob["meta"]["members"] = 0
+    torch.save(blob, path)
+    with pytest.raises(checkpoints.CheckpointError, match="0 members"):
+        checkpoints.load(path, "fdm", "delayed")
+
+
+def test_the_puck_leaves_the_string_where_it_is_when_o_des_is_the_puck() -> None:
+    from taspl_sim.tasks.object_pulling import ObjectPullingTask
+
+    task = ObjectPullingTask()
+    s = np.array([0.45, -0.3, 0.24, 1.2])
+    np.testing.assert_allclose(task.steer(s, s[:2]), [task.geometry.reach, 1.2])
+    assert task.steer(s, s[:2] + np.array([0.0, 0.02]))[1] == pytest.approx(np.pi / 2)

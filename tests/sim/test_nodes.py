@@ -273,6 +273,17 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
         graph.subscription(TaskState, "/taspl/state", qos_profile_sensor_data) as states,
         graph.subscription(DiagnosticArray, "/diagnostics") as diags,
     ):
+        # Warm up until a state comes: best effort loses a body's first poses while the
+        # tracker's subscriptions still match, which it rightly reports as missing.
+        deadline = time.monotonic() + 10.0
+        while not states and time.monotonic() < deadline:
+            t = time.time_ns()
+            pubs["track"].publish(pose(t))
+            pubs["car"].publish(pose(t + 600_000))
+            time.sleep(0.01)
+        assert states, "no state from the warm-up poses"
+        time.sleep(0.3)
+        warm_log = len(tracker.log())
         t0 = time.time_ns()
         for k in range(150):  # 1.5 s at 100 Hz; the car's stream stops for 0.5 s in the middle
             t = t0 + k * 10_000_000
@@ -294,7 +305,7 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
     # 100 frames had both bodies; best effort on a loaded 2-core machine loses up to a third
     # of them (69 seen once in CI). Unpaired bodies (0.6 ms apart) would count none.
     assert int(status()["frames"]) >= 60
-    log = tracker.log()
+    log = tracker.log()[warm_log:]
     assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log
 
 

@@ -72,6 +72,12 @@ def fit(env: TaskEnv, play: Play, seed: int) -> Dynamics:
     return dynamics
 
 
+def predict(dynamics: Dynamics, s: np.ndarray) -> np.ndarray:
+    """f's next state under every action (an ensemble: its members' mean, as the IIDM)."""
+    pred = dynamics.model(s)
+    return pred.mean(axis=0) if pred.ndim == 3 else pred
+
+
 def score(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> tuple[float, float]:
     """(inverse accuracy, median error in delta_scale units) on `held_out`."""
     iidm = IIDM(env.spec, dynamics.model)
@@ -81,7 +87,7 @@ def score(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> tuple[floa
     hits, errors = [], []
     for s, a, s2 in zip(*held_out[:3], strict=True):
         hits.append(iidm(s, s2[observed]) == a)
-        err = (dynamics.model(s)[a] - s2) / delta
+        err = (predict(dynamics, s)[a] - s2) / delta
         errors.append(np.sqrt(np.mean(err[weighed] ** 2)))
     return float(np.mean(hits)), float(np.median(errors))
 
@@ -104,7 +110,10 @@ def dim_errors(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> np.nd
     """|f(s, a) - s'| per transition and state dim, in units of delta_scale."""
     delta = np.asarray(env.task.delta_scale)
     return np.array(
-        [np.abs(dynamics.model(s)[a] - s2) / delta for s, a, s2 in zip(*held_out[:3], strict=True)]
+        [
+            np.abs(predict(dynamics, s)[a] - s2) / delta
+            for s, a, s2 in zip(*held_out[:3], strict=True)
+        ]
     )
 
 

@@ -175,6 +175,8 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
                 meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
             )
         elif kind == "fdm":
+            if int(meta.get("members", 1)) < 1:
+                raise CheckpointError(f"{path}: an f of {meta['members']} members; refused")
             members = [
                 ForwardModel(
                     meta["state_dim"],

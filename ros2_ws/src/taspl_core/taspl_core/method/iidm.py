@@ -56,6 +56,11 @@ def true_model(dynamics: TrueDynamics, num_actions: int) -> AllActionsModel:
     return all_actions
 
 
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles (differences) to (-pi, pi]."""
+    return np.angle(np.exp(1j * angle))
+
+
 class IIDM:
     """Discrete IIDM over a model of the next state under every action."""
 
@@ -119,6 +124,8 @@ class IIDM:
         """The state after `horizon` periods under each action held, as f predicts it."""
         pred = self.model(s)
         for _ in range(self.horizon - 1):
+            if self.angular.size:  # f learned from angles in (-pi, pi]
+                pred[..., self.angular] = _wrap(pred[..., self.angular])
             pred = self.model(pred)
         return pred
 
@@ -130,12 +137,17 @@ class IIDM:
         their weighted variance)."""
         pred = self.predict(s)
         diff = self.target(s, o_des) - pred
-        if self.angular.size:
-            diff[..., self.angular] = np.angle(np.exp(1j * diff[..., self.angular]))
         if pred.ndim == 2:
+            if self.angular.size:
+                diff[..., self.angular] = _wrap(diff[..., self.angular])
             return diff**2 @ self.w2
+        if self.angular.size:  # members' angles about the first member's, then averaged
+            first = _wrap(diff[:1, :, self.angular])
+            diff[..., self.angular] = first + _wrap(diff[..., self.angular] - first)
         mean = diff.mean(axis=0)
         spread = ((diff - mean) ** 2).mean(axis=0) @ self.w2
+        if self.angular.size:
+            mean[..., self.angular] = _wrap(mean[..., self.angular])
         weight = self.uncertainty if uncertainty is None else uncertainty
         return mean**2 @ self.w2 + weight * spread
 

@@ -106,7 +106,8 @@ def _as_type_of(current: Any, value: Any, name: str) -> Any:
     """`value` as the type of the default (a YAML 5 for a float, [64.0] for int layers)."""
     if isinstance(current, tuple):
         kind = type(current[0]) if current else float
-        return tuple(_as_type_of(kind(), v, name) for v in value)
+        values = value if isinstance(value, list | tuple) else [value]  # `64` for (64,)
+        return tuple(_as_type_of(kind(), v, name) for v in values)
     if isinstance(current, bool):
         if not isinstance(value, bool):
             raise ValueError(f"{name} is true or false, not {value!r}")

@@ -215,10 +215,14 @@ class ObjectPullingTask(RobotTask):
 
     def steer(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
         """n(s, o_des) = [l, bearing of o_des from the puck]: the string taut and turned the
-        way the puck should go, the only way a string can pull it there."""
-        diff = np.asarray(o_des, dtype=float) - np.asarray(s, dtype=float)[..., :2]
+        way the puck should go, the only way a string can pull it there (where o_des is the
+        puck itself, the bearing it has)."""
+        s = np.asarray(s, dtype=float)
+        diff = np.asarray(o_des, dtype=float) - s[..., :2]
         reach = np.full(diff.shape[:-1], self.geometry.reach)
-        return np.stack([reach, np.arctan2(diff[..., 1], diff[..., 0])], axis=-1)
+        bearing = np.arctan2(diff[..., 1], diff[..., 0])
+        still = np.linalg.norm(diff, axis=-1) < 1e-6  # o_des = o: leave the string where it is
+        return np.stack([reach, np.where(still, s[..., 3], bearing)], axis=-1)
 
     def expert_null(self, s: np.ndarray) -> np.ndarray:
         """n(s, o_des) at the expert's wish: the string taut and turned where the puck should go."""
