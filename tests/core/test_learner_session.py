@@ -135,3 +135,24 @@ def test_a_non_finite_model_is_not_saved_at_an_episode_end_and_the_files_are_kep
     assert {p.name: p.read_bytes() for p in tmp_path.glob("*.pt")} == good
     assert len(heard) == 1 and "save failed, the files kept as they were" in heard[0]
     assert "holds non-finite values" in heard[0]
+
+
+def test_pause_holds_the_newest_tick_for_lockstep_and_drops_it_in_real_time(
+    tmp_path: Path,
+) -> None:
+    agent = PilotingAgent.create(SPEC, (1.0, 1.0), (0.1, 0.1), AgentConfig(explore_steps=0))
+    cfg = session.LearnerSettings(checkpoint_dir=str(tmp_path), control_rate=5.0)
+    run = session.LearnerSession(agent, ToyTask(), cfg)
+    assert run.pause(True) == (True, "paused") and run.status(0)["paused"]
+    assert run.pause(True) == (True, "already paused")
+    run.hold("state 1", None)
+    run.hold("state 2", "correction 2")  # only the newest waits
+    assert run.release(lockstep=True) == ("state 2", "correction 2")
+    assert run.release(lockstep=True) is None
+    run.hold("state 3", None)
+    assert run.release(lockstep=False) is None  # stale in real time: the next state acts
+    assert run.pause(False) == (True, "resumed") and not run.status(0)["paused"]
+    run.tick(np.array([0.5, 0.0]), np.array([1.0]))
+    run.tick(np.array([0.4, 0.0]), None)
+    fields = run.status(0)
+    assert (fields["episode_step"], fields["episode_corrections"]) == (2, 1)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taspl_core.bags.bag_io import BagWriter
+from taspl_core.bags.bag_io import BagWriter, read_messages
 from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.nodes.bag_info import project_typestore
 from tests.core.test_agent import SPEC, new_agent, physics
@@ -20,10 +20,42 @@ TYPES = {
 }
 
 
-def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=()) -> int:
+OLD_DEFINITIONS = {
+    "taspl_msgs/msg/TaskState": "std_msgs/Header header\nfloat64[] s\nstring[] names\n"
+    "uint8[] observed\n",
+    "taspl_msgs/msg/LearnerStatus": "std_msgs/Header header\nstring mode\nuint32 episode\n"
+    "uint32 step\nfloat64 episode_return\nfloat64 feedback_rate\nfloat64 fdm_loss\n"
+    "float64 policy_loss\nuint32 rejected\n",
+}
+"""TaskState and LearnerStatus as bags recorded them before they grew their last fields."""
+
+
+def old_typestore():
+    """The project's types with TaskState and LearnerStatus as they were."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    old = {}
+    for name, text in OLD_DEFINITIONS.items():
+        old.update(get_types_from_msg(text, name))
+    store.register(old)
+    store.register({k: v for k, v in project_typestore().fielddefs.items() if k not in old})
+    return store
+
+
+def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=(), store=None) -> int:
     """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections."""
-    store = project_typestore()
-    t = store.types
+    store = store or project_typestore()
+    types = store.types
+
+    class Build:  # a message by field name, leaving out fields the store's type lacks
+        def __getitem__(self, name: str):
+            cls = types[name]
+            return lambda *args, **kw: cls(
+                *args, **{k: v for k, v in kw.items() if k in cls.__dataclass_fields__}
+            )
+
+    t = Build()
     bag = BagWriter(path, store)
     for topic, msgtype in TYPES.items():
         if topic not in skip:
@@ -45,12 +77,29 @@ def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=())
             header = t["std_msgs/msg/Header"](stamp=stamp, frame_id="")
             write(
                 "/taspl/state",
-                t["taspl_msgs/msg/TaskState"](header, s, ["x", "v"], np.array([0, 1], np.uint8)),
+                t["taspl_msgs/msg/TaskState"](
+                    header=header,
+                    s=s,
+                    names=["x", "v"],
+                    observed=np.array([0, 1], np.uint8),
+                    units=["m", "m/s"],
+                ),
             )
             write(
                 "/taspl/status",
                 t["taspl_msgs/msg/LearnerStatus"](
-                    header, "teach", episode, tick, 0.0, 0.0, 0.0, 0.0, 0
+                    header=header,
+                    mode="teach",
+                    episode=episode,
+                    step=tick,
+                    episode_return=0.0,
+                    feedback_rate=0.0,
+                    fdm_loss=0.0,
+                    policy_loss=0.0,
+                    rejected=0,
+                    episode_step=tick,
+                    episode_corrections=0,
+                    paused=False,
                 ),
             )
             a = int(rng.integers(3))
@@ -80,6 +129,14 @@ def test_extract_pairs_and_triplets_respecting_episodes(tmp_path: Path) -> None:
     assert len(s) == 4 * 99  # the last state of each episode has no successor in it
     for i in range(0, len(s), 37):
         np.testing.assert_allclose(s2[i], physics(s[i], a[i]))
+
+
+def test_a_bag_recorded_before_the_messages_grew_fields_still_retrains(tmp_path: Path) -> None:
+    corrections = write_teaching_bag(tmp_path / "old", episodes=2, store=old_typestore())
+    data = extract([tmp_path / "old"], new_agent(), project_typestore())
+    assert len(data.pairs[0]) == corrections and len(data.triplets[0]) == 2 * 99
+    (_, _, first), *_ = read_messages([tmp_path / "old"], ["/taspl/state"], project_typestore())
+    assert first.names == ["x", "v"] and not hasattr(first, "units")  # read as recorded
 
 
 def test_retrained_dynamics_predict_the_recorded_physics(tmp_path: Path) -> None:

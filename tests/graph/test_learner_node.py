@@ -13,7 +13,7 @@ from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.method.learner_session import LearnerSession, LearnerSettings
@@ -105,6 +105,44 @@ def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_pat
         assert status[-1].mode == "teach" and status[-1].rejected == 0
         assert all(0 <= s.action < 5 for s in steps)
         assert all(s.delta.x == 0.0 and s.delta.y == 0.0 for s in steps)
+
+
+def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner) -> None:
+    states = graph.publisher(TaskState, "/taspl/state", LATCHED)
+    corrections = graph.publisher(Correction, "/taspl/correction")
+    refused = call(graph, Trigger, "/learner/end_episode", Trigger.Request())
+    assert not refused.success and "no episode" in refused.message
+    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    with (
+        graph.subscription(StepCommand, "/taspl/step") as steps,
+        graph.subscription(LearnerStatus, "/taspl/status") as status,
+    ):
+        graph.wait_for_subscribers(states)
+        graph.wait_for_subscribers(corrections)
+        graph.wait_until(lambda: graph.node.count_publishers("/taspl/step") > 0, 20, "step pub")
+        states.publish(state(30))
+        corrections.publish(correction(30, [1, 0]))
+        graph.wait_until(lambda: len(steps) == 1, 10, "the step of tick 30")
+
+        paused = call(graph, SetBool, "/learner/pause", SetBool.Request(data=True))
+        assert paused.success and paused.message == "paused"
+        graph.wait_until(lambda: status and status[-1].paused, 10, "LearnerStatus.paused")
+        states.publish(state(31))
+        corrections.publish(correction(31, [0, 1]))
+        time.sleep(1.5)  # longer than teacher_timeout: paused, even a late teacher waits
+        assert len(steps) == 1, "stepped while paused"
+
+        resumed = call(graph, SetBool, "/learner/pause", SetBool.Request(data=False))
+        assert resumed.success and resumed.message == "resumed"
+        graph.wait_until(lambda: len(steps) == 2, 10, "the held tick 31, acted on at resume")
+        assert steps[1].header.stamp.sec == 31
+        graph.wait_until(lambda: status[-1].episode_corrections == 2, 10, "both corrections")
+        assert not status[-1].paused and status[-1].episode_step == 2
+
+        ended = call(graph, Trigger, "/learner/end_episode", Trigger.Request())
+        assert ended.success and "episode 0 ended by request" in ended.message
+        graph.wait_until(lambda: status[-1].episode == 1, 10, "episode 1")
+    assert "episode 0 (teach): return" in learner.wait_for_log("episode 0 (teach)")
 
 
 def test_bad_input_is_rejected_and_counted(graph, learner) -> None:

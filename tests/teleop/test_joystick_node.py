@@ -193,3 +193,41 @@ def test_a_virtual_gamepad_read_through_evdev(graph) -> None:
             send_state()
             wait_status(graph, diags, "joystick", "enabled", "false")
             assert len(corrections) == 1
+
+
+def test_session_buttons_call_the_learner_and_its_answers_are_printed(graph, tmp_path) -> None:
+    from taspl_msgs.msg import LearnerStatus
+    from tests.graph.test_learner_node import _learner
+
+    ckpt = f"checkpoint_dir:={tmp_path / 'ckpt'}"
+    learner = _learner(graph, "reset_service:=''", "explore_steps:=0", ckpt)
+    learner.wait_for_log("learner ready")
+    proc = graph.spawn(
+        ["joystick", "--ros-args", "-p", "use_evdev:=false", "-p", "status_period_s:=0.1"]
+    )
+    proc.wait_for_log("button 7:  pause")
+    start, back, save = [0] * 8, [0] * 8, [0] * 8
+    start[7], back[6], save[3] = 1, 1, 1
+    with (
+        graph.subscription(DiagnosticArray, "/diagnostics") as diags,
+        graph.subscription(LearnerStatus, "/taspl/status") as statuses,
+    ):
+        driver = JoyDriver(graph, diags)
+        proc.wait_for_log("waiting for the learner on /taspl/status")
+        driver.send_joy([0.0, 0.0], start)  # pressed: pause, whatever the deadman
+        driver.send_joy([0.0, 0.0], start)  # held: nothing more
+        graph.wait_until(lambda: statuses and statuses[-1].paused, 10, "paused")
+        proc.wait_for_log("pause: paused")
+        driver.send_joy([0.0, 0.0], RELEASED)
+        driver.send_joy([0.0, 0.0], start)  # pressed again: resume
+        graph.wait_until(lambda: not statuses[-1].paused, 10, "resumed")
+        proc.wait_for_log("pause: resumed")
+        driver.send_joy([0.0, 0.0], back)  # watch: execute
+        graph.wait_until(lambda: statuses[-1].mode == "execute", 10, "mode execute")
+        driver.send_joy([0.0, 0.0], RELEASED)
+        driver.send_joy([0.0, 0.0], back)  # and back to the mode before
+        graph.wait_until(lambda: statuses[-1].mode == "teach", 10, "mode teach")
+        driver.send_joy([0.0, 0.0], save)
+        proc.wait_for_log("save: saved")
+    assert (tmp_path / "ckpt" / "policy.pt").exists()
+    assert proc.log().count("pause: paused") == 1  # the held button acted once

@@ -88,16 +88,20 @@ def test_keys_become_corrections_and_the_terminal_is_restored(graph) -> None:
         proc.close_pty()
 
 
-@pytest.mark.parametrize("how", ["ctrl-d", "sigterm", "crash"])
+@pytest.mark.parametrize("how", ["ctrl-d", "sigterm", "bad-keys", "crash"])
 def test_terminal_left_as_found_on_every_exit(graph, how: str) -> None:
     proc = None
     raw_attrs = None
     try:
-        if how == "crash":
-            # A key map that cannot be built makes the node die after the terminal went raw.
+        if how == "bad-keys":
+            # A key map that cannot be built: one line, exit 1, after the terminal went raw.
             proc = PtyProcess(graph, ["keyboard", *FAST_STATUS, "-p", "more_keys:=[a]"], "keyboard")
-            proc.popen.wait(20)
-            assert proc.popen.returncode != 0
+            assert proc.popen.wait(20) == 1
+            assert "Traceback" not in proc.wait_for_log("1 'more' key sets but 3 'less' key sets")
+        elif how == "crash":
+            # A parameter of the wrong type is a crash (rclpy raises), after the terminal went raw.
+            proc = PtyProcess(graph, ["keyboard", *FAST_STATUS, "-p", "more_keys:=5"], "keyboard")
+            assert proc.popen.wait(20) not in (0, None)
             proc.wait_for_log("Traceback")
         else:
             # use_sim_time with no /clock at all: the terminal is still read (steady timer).

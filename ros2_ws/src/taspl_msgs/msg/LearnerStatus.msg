@@ -10,3 +10,8 @@ float64 fdm_loss
 float64 policy_loss
 # Inputs rejected so far (bad corrections, bad states, stale streams, ...).
 uint32 rejected
+# Steps and applied corrections of the current episode (step above counts all of them).
+uint32 episode_step
+uint32 episode_corrections
+# True while ~/pause holds the learner: no step is sent and nothing is learned.
+bool paused

@@ -5,3 +5,5 @@ float64[] s
 string[] names
 # Indices into s of the observed (task-space) dimensions o.
 uint8[] observed
+# Unit of each entry of s (m, m/s, rad, ...), for what a person reads; empty if unknown.
+string[] units

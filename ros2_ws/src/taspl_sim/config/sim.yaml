@@ -12,6 +12,7 @@ sim:
     reset_gap_s: 1.0             # simulated time skipped at a reset, so trackers restart their filters
     episode_s: 0.0               # 0: the task's own episode length (car 50 s, puck 40 s)
     viewer: false                # open the MuJoCo viewer (needs a display)
+    viewer_overlay: true         # in it: o_des, the last correction, the puck's path, the status
     command_topic: /forward_position_controller/commands
     trusted_publishers: [cartesian_controller]  # '*' for any; see docs/safety.md
     idle_republish_s: 1.0        # lockstep: repeat joint states and /clock while no command comes

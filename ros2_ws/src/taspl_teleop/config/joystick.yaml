@@ -22,3 +22,11 @@ joystick:
     evdev_poll_period_s: 0.01
     reconnect_period_s: 1.0
     status_period_s: 1.0
+    # Session buttons, each one call of a learner service on its press (no
+    # deadman needed); -1 leaves an action without a button. Xbox-style pad:
+    # A 0, B 1, X 2, Y 3, LB 4, RB 5, back 6, start 7.
+    pause_button: 7        # start: ~/pause, the robot holds still; again: resume
+    end_episode_button: 1  # B: ~/end_episode, the next one starts
+    save_button: 3         # Y: ~/save_models into the learner's checkpoint_dir
+    watch_button: 6        # back: ~/set_mode execute (the policy alone); again: back
+    learner_node: learner

@@ -16,3 +16,11 @@ keyboard:
     poll_period_s: 0.01
     viewer_key_topic: /taspl/viewer_key
     status_period_s: 1.0
+    # Session keys, each one call of a learner service; the status line shows
+    # the answer. '' leaves an action without a key. They must not be
+    # correction keys.
+    pause_key: "p"       # ~/pause: the robot holds still, nothing is learned
+    end_episode_key: "n" # ~/end_episode: end it now, the next one starts
+    save_key: "m"        # ~/save_models into the learner's checkpoint_dir
+    watch_key: "x"       # ~/set_mode execute (the policy alone), again: back
+    learner_node: learner

@@ -18,7 +18,7 @@ from typing import Any
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.interfaces import Qos
+from rosbags.interfaces import MessageDefinitionFormat, Qos
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -244,8 +244,25 @@ def read_messages(
     for path in paths:
         with _reading(Path(path)) as reader:
             wanted = [c for c in reader.connections if c.topic in topics]
+            store = recorded_typestore(wanted, typestore)
             for conn, timestamp, raw in reader.messages(connections=wanted):
-                yield conn.topic, timestamp, typestore.deserialize_cdr(raw, conn.msgtype)
+                yield conn.topic, timestamp, store.deserialize_cdr(raw, conn.msgtype)
+
+
+def recorded_typestore(connections: Sequence[Any], typestore: Typestore) -> Typestore:
+    """The types as the bag recorded them where it holds their definitions, else
+    `typestore`'s: a bag from before a message grew a field (TaskState's `units`) still
+    reads, its messages without that field."""
+    recorded: dict[str, Any] = {}
+    for conn in connections:
+        if conn.msgdef.format == MessageDefinitionFormat.MSG and conn.msgdef.data:
+            recorded.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+    if all(typestore.fielddefs.get(name) == fields for name, fields in recorded.items()):
+        return typestore
+    store = get_typestore(Stores.EMPTY)
+    store.register(recorded)
+    store.register({k: v for k, v in typestore.fielddefs.items() if k not in recorded})
+    return store
 
 
 def bag_topics(path: Path) -> dict[str, str]:

@@ -241,6 +241,8 @@ class LearnerSession:
         self.max_steps = max(1, round(seconds * cfg.control_rate))
         self.number = 0
         self.episode: Episode | None = None
+        self.paused = False
+        self._held: tuple[Any, Any] | None = None
 
     def tick(self, s: np.ndarray, h: np.ndarray | None) -> Decision | None:
         """The decision for state `s`; None when the episode ends at `s` (call end())."""
@@ -312,6 +314,23 @@ class LearnerSession:
         self.agent.set_mode(mode)
         return True, f"mode {mode}"
 
+    def pause(self, paused: bool) -> tuple[bool, str]:
+        """The ~/pause service: while paused no state is acted on (`hold` keeps the last)."""
+        if paused == self.paused:
+            return True, f"already {'paused' if paused else 'running'}"
+        self.paused = paused
+        return True, "paused" if paused else "resumed"
+
+    def hold(self, state: Any, correction: Any) -> None:
+        """Keep the (state, correction) that arrived while paused, the newest only."""
+        self._held = (state, correction)
+
+    def release(self, lockstep: bool) -> tuple[Any, Any] | None:
+        """On resume, the held pair to act on: in lockstep the world waits for it; in real
+        time it is stale and the next state, a period away, is acted on instead."""
+        held, self._held = self._held, None
+        return held if lockstep else None
+
     def status(self, rejected: int) -> dict[str, Any]:
         """The fields of LearnerStatus."""
         ep = self.episode
@@ -324,6 +343,9 @@ class LearnerSession:
             "fdm_loss": self.agent.fdm_loss,
             "policy_loss": self.agent.policy_loss,
             "rejected": rejected,
+            "episode_step": ep.steps if ep else 0,
+            "episode_corrections": ep.corrections if ep else 0,
+            "paused": self.paused,
         }
 
 

@@ -42,6 +42,9 @@ class TaskSpec:
     steer_prior: SteerPrior | None = None
     """Optional n(s, o_des), for the IIDM's `null_target: steer` (the puck: the string taut and
     turned the way pi_o wants the puck to go; a task with no such knowledge leaves it out)."""
+    state_units: tuple[str, ...] = ()
+    """Unit of each dim of s ("m", "rad/s"), for what a person reads (the keys' help); () if
+    the task has none to give (the Gymnasium tasks)."""
 
     def __post_init__(self) -> None:
         n = len(self.state_names)
@@ -62,6 +65,10 @@ class TaskSpec:
             raise ValueError(f"{self.name}: num_actions must be >= 1")
         if self.action_values and len(self.action_values) != self.num_actions:
             raise ValueError(f"{self.name}: action_values must list all {self.num_actions} actions")
+        if self.state_units and len(self.state_units) != n:
+            raise ValueError(
+                f"{self.name}: state_units has {len(self.state_units)} entries, expected {n}"
+            )
         if any(not 0 <= i < n for i in self.angular):
             raise ValueError(f"{self.name}: angular {self.angular} must index a state of {n} dims")
 

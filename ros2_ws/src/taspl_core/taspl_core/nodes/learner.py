@@ -8,7 +8,9 @@ Episodes end by time or goal; each is logged to <checkpoint_dir>/episodes.csv
 and the models saved there (as new versions: a loaded file is never written).
 
 Services: ~/set_mode (taspl_msgs/SetMode), ~/save_models and ~/load_models
-(taspl_msgs/ModelIO), ~/next_episode (std_srvs/Trigger, where no reset_service).
+(taspl_msgs/ModelIO), ~/pause (std_srvs/SetBool: hold the robot and the learning),
+~/end_episode (std_srvs/Trigger: end it now), ~/next_episode (std_srvs/Trigger, where no
+reset_service).
 """
 
 from __future__ import annotations
@@ -24,10 +26,11 @@ from taspl_core.method import learner_session as session
 from taspl_core.method.settings import AgentConfig, from_flat
 from taspl_core.nodes import qos
 from taspl_core.nodes.episode_reset import EpisodeStarter
+from taspl_core.nodes.learner_services import SessionServices
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.robot.task_registry import make_task
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
-from taspl_msgs.srv import ModelIO, SetMode
+from taspl_msgs.srv import ModelIO
 
 THROTTLE_S = 2.0
 
@@ -55,7 +58,8 @@ class Learner(Node):
         self._late.cancel()  # armed while a lockstep state waits for its correction
         self._match = session.CorrectionMatch(cfg)
         names = [spec.state_names[i] for i in spec.observed]
-        self._desired_fields = {"names": names, "observed": list(range(len(names)))}
+        units = [spec.state_units[i] for i in spec.observed] if spec.state_units else []
+        self._desired_fields = {"names": names, "units": units, "observed": list(range(len(names)))}
 
         # Lockstep states are TRANSIENT_LOCAL (one published before this node matched is still
         # delivered); corrections stay volatile, so every teacher can connect.
@@ -71,10 +75,7 @@ class Learner(Node):
         self.desired_pub = self.create_publisher(TaskState, "/taspl/desired", qos.RELIABLE)
         self.status_pub = self.create_publisher(LearnerStatus, "/taspl/status", qos.RELIABLE)
         self._recorded = (self.desired_pub, self.status_pub, self.applied_pub)
-        set_mode = self.session.set_mode
-        self.create_service(SetMode, "~/set_mode", lambda q, r: self._answer(r, set_mode(q.mode)))
-        self.create_service(ModelIO, "~/save_models", self._model_service(session.save_models))
-        self.create_service(ModelIO, "~/load_models", self._model_service(session.load_models))
+        self.session_services = SessionServices(self)
         self.starter = EpisodeStarter(self, cfg.reset_service, self._wall, self._on_state)
         ready, *warnings = self.session.describe(cfg.lockstep)
         self.get_logger().info(ready)
@@ -103,7 +104,7 @@ class Learner(Node):
             return self._reject(error)
         key = session.stamp_key(msg.header.stamp)
         if paired := self._match.correction(key, msg, bool(h.any()), self._now()):
-            self._tick(*paired)
+            self.tick(*paired)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -115,7 +116,7 @@ class Learner(Node):
         if not self.starter.admit(msg):
             return
         if paired := self._match.state(session.stamp_key(msg.header.stamp), msg, self._now()):
-            return self._tick(*paired)
+            return self.tick(*paired)
         self._late.reset()
 
     def _teacher_late(self) -> None:
@@ -125,14 +126,16 @@ class Learner(Node):
                 f"no correction within {self.cfg.teacher_timeout}s; acting without feedback",
                 throttle_duration_sec=THROTTLE_S,
             )
-            self._tick(msg, None)
+            self.tick(msg, None)
 
-    def _tick(self, msg: TaskState, correction: Correction | None) -> None:
+    def tick(self, msg: TaskState, correction: Correction | None) -> None:
         self._late.cancel()
+        if self.session.paused:
+            return self.session.hold(msg, correction)
         h = None if correction is None else np.asarray(correction.h, dtype=float)
         decision = self.session.tick(np.asarray(msg.s, dtype=float), h)
         if decision is None:
-            return self._end_episode()
+            return self.end_episode()
         if decision.corrected:
             self.applied_pub.publish(
                 Correction(header=msg.header, h=list(correction.h), source=correction.source)
@@ -145,11 +148,11 @@ class Learner(Node):
         o_des = [float(v) for v in decision.o_des]
         self.desired_pub.publish(TaskState(header=msg.header, s=o_des, **self._desired_fields))
         self.agent.learn()
-        self._publish_status(msg.header)
+        self.publish_status(msg.header)
 
-    def _end_episode(self) -> None:
+    def end_episode(self) -> None:
         self.get_logger().info(session.summary(self.session.end()))
-        self._publish_status(None)
+        self.publish_status(None)
         if self.session.finished:
             self.get_logger().info(f"{self.cfg.max_episodes} episodes done; stopping")
             raise SystemExit(0)
@@ -161,33 +164,17 @@ class Learner(Node):
         number = self.session.number
         self.starter.start(number, self.cfg.seed * 100_003 + number)
 
-    def _publish_status(self, header) -> None:
+    def publish_status(self, header) -> None:
         status = LearnerStatus(**self.session.status(self.rejected))
         if header is not None:
             status.header = header
         self.status_pub.publish(status)
 
-    def _answer(self, response, result: tuple[bool, str]):
-        """Fill a service's response from the library's (success, message), and log it."""
-        response.success, response.message = result
-        if response.success:
-            self.get_logger().info(response.message)
-        else:  # rclpy's loggers want one severity per call site
-            self.get_logger().warning(response.message)
-        return response
-
-    def _model_service(self, io):
-        """~/save_models or ~/load_models: `io(agent, folder, which)` on the request's folder."""
-
-        def serve(request: ModelIO.Request, response: ModelIO.Response):
-            where = Path(request.path or self.cfg.checkpoint_dir)
-            return self._answer(response, io(self.agent, where, request.which))
-
-        return serve
-
     def close(self) -> None:
         where = Path(self.cfg.checkpoint_dir)
-        self._answer(ModelIO.Response(), session.save_models(self.agent, where, "both"))
+        self.session_services.answer(
+            ModelIO.Response(), session.save_models(self.agent, where, "both")
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -114,11 +114,12 @@ def spin_node(
     doc: str,
     argv: Sequence[str] | None = None,
     settings: Sequence[object] = (),
+    done: Callable[[Node], bool] = lambda node: False,
 ) -> int:
-    """Run `make_node()` until SIGINT/SIGTERM; then drain, call its `close()`, exit 0.
-    A node that cannot start for bad parameters or files (ValueError, KeyError, OSError)
-    exits 1 with one line. `settings`: the dataclasses the node declares its parameters
-    from, for --help."""
+    """Run `make_node()` until SIGINT/SIGTERM or `done(node)`; then drain, call its
+    `close()`, exit 0. A node that cannot start for bad parameters or files (ValueError,
+    KeyError, OSError) exits 1 with one line. `settings`: the dataclasses the node declares
+    its parameters from, for --help."""
     argv = list(sys.argv if argv is None else argv)
     if (early := help_or_init(name, doc, argv, settings, SignalHandlerOptions.NO)) is not None:
         return early
@@ -139,7 +140,7 @@ def spin_node(
             print(f"{name}: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
             return 1
         executor.add_node(node)
-        while not stop and rclpy.ok():
+        while not stop and rclpy.ok() and not done(node):
             executor.spin_once(timeout_sec=0.1)
         deadline = time.monotonic() + DRAIN_SECONDS
         while time.monotonic() < deadline and rclpy.ok():

@@ -11,11 +11,12 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from std_msgs.msg import UInt32
+from std_msgs.msg import Header, UInt32
 
 from taspl_core.graph.node_params import node_parameters
 from taspl_core.nodes import qos
 from taspl_core.nodes.node_main import declare_yaml_parameters
+from taspl_msgs.msg import TaskState
 
 LOCKSTEP_QOS = qos.LOCKSTEP
 COMMAND_QOS = qos.RELIABLE
@@ -34,6 +35,17 @@ def declare(node: Node, name: str, descriptions: dict[str, str]) -> dict[str, An
 
 def stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def task_state(spec: Any, s: Any, ns: int) -> TaskState:
+    """s as a TaskState at simulated time `ns`, named, with units, its observed dims marked."""
+    return TaskState(
+        header=Header(stamp=stamp(ns), frame_id="world"),
+        s=[float(v) for v in s],
+        names=list(spec.state_names),
+        units=list(spec.state_units),
+        observed=list(spec.observed),
+    )
 
 
 def stamp_ns(t: Time) -> int:

@@ -27,7 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray
 
 from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_core.nodes.trusted_topic import TrustedTopic
@@ -43,6 +43,7 @@ from taspl_sim.nodes.common import (
     Rejections,
     declare,
     stamp,
+    task_state,
 )
 from taspl_sim.nodes.pose_cdr import pose_stamped_packer
 from taspl_sim.nodes.viewer import Viewer
@@ -62,6 +63,7 @@ PARAMETERS = {
     "reset_gap_s": "simulated time skipped at a reset (trackers restart their filters)",
     "episode_s": "episode length in simulated seconds; 0 keeps the task's own",
     "viewer": "open the MuJoCo viewer when a display exists",
+    "viewer_overlay": "draw o_des, the last correction, the puck's path and the status in it",
     "command_topic": "joint position commands (Float64MultiArray, one per joint)",
     "trusted_publishers": "nodes whose joint commands move the arm ('*': any); while "
     "another publishes on command_topic, every command is refused and the arm holds",
@@ -84,7 +86,7 @@ class Sim(Node):
         self.rng = np.random.default_rng(int(p["seed"]))
         self.rejections = Rejections(self, "~/rejected_commands", "joint command; the arm holds")
         self.handling = HandlingStats()
-        self.viewer = Viewer(self) if p["viewer"] else None
+        self.viewer = Viewer(self, p["viewer_overlay"]) if p["viewer"] else None
         qos = LOCKSTEP_QOS if self.lockstep else SENSOR_QOS
         self._build(p["task"], p["variant"])
         self.clock = EpisodeClock(self.world.control_period, p["reset_gap_s"])
@@ -112,7 +114,7 @@ class Sim(Node):
             self._last_command = time.monotonic()
             self.create_timer(p["idle_republish_s"], self._on_idle, clock=steady)
         if self.viewer is not None:
-            self.viewer.open(self.world.model, self.world.data)
+            self.viewer.open(self.world)
         self.get_logger().info(
             f"sim {self.world.task.name} ({self.world.task.variant}) in {p['mode']} mode: "
             f"{self.world.substeps} x {self.world.model.opt.timestep * 1e3:g} ms per period, "
@@ -208,10 +210,7 @@ class Sim(Node):
 
     def _task_state(self, s: np.ndarray) -> TaskState:
         """The true state now, stamped and named."""
-        spec = self.world.task.spec
-        header = Header(stamp=stamp(self.now_ns()), frame_id="world")
-        names, observed = list(spec.state_names), list(spec.observed)
-        return TaskState(header=header, s=s.tolist(), names=names, observed=observed)
+        return task_state(self.world.task.spec, s, self.now_ns())
 
     def _publish_period_end(self, s: np.ndarray) -> None:
         self.truth_pub.publish(self._task_state(s))
@@ -233,7 +232,7 @@ class Sim(Node):
         self._build(task, req.variant)
         self._reset(-1)
         if self.viewer is not None:
-            self.viewer.open(self.world.model, self.world.data)
+            self.viewer.open(self.world)
         res.success, res.message = True, f"{task} now in variant {req.variant}"
         return res
 

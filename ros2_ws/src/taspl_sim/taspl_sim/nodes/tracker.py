@@ -25,11 +25,17 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from std_msgs.msg import Header
 
 from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import TaskState
-from taspl_sim.nodes.common import LOCKSTEP_QOS, SENSOR_QOS, Rejections, declare, stamp, stamp_ns
+from taspl_sim.nodes.common import (
+    LOCKSTEP_QOS,
+    SENSOR_QOS,
+    Rejections,
+    declare,
+    stamp_ns,
+    task_state,
+)
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tracking import BaseFrame, StateEstimator, pose_topic
 
@@ -89,8 +95,6 @@ class Tracker(Node):
                 lambda msg, b=body: self._on_pose(b, msg),
                 qos,
             )
-        self.names = list(self.task.spec.state_names)
-        self.observed = list(self.task.spec.observed)
         self.max_gap_ns = round(p["max_gap_s"] * 1e9)
         self.last_seen: dict[str, int] = {}
         self.missing: set[str] = set()
@@ -114,14 +118,7 @@ class Tracker(Node):
         self.last_seen[body] = max(t_ns, self.last_seen.get(body, t_ns))
         position, quat = self.base.apply(position, quat / norm)
         for est in self.estimator.add(body, t_ns, position, quat):
-            self.state_pub.publish(
-                TaskState(
-                    header=Header(stamp=stamp(est.stamp_ns), frame_id="world"),
-                    s=est.s.tolist(),
-                    names=self.names,
-                    observed=self.observed,
-                )
-            )
+            self.state_pub.publish(task_state(self.task.spec, est.s, est.stamp_ns))
 
     def _publish_base(self, pose: list[float], parent: str, child: str) -> None:
         """The mocap world -> robot base transform on /tf_static, for tools (RViz, tf2)."""

@@ -20,11 +20,12 @@ import numpy as np
 
 from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
-from taspl_sim.models.scenes import CarBalanceGeometry, car_balance_xml
+from taspl_sim.models.scenes import CAR_HEIGHT, CarBalanceGeometry, car_balance_xml
 from taspl_sim.tasks.base import Poses, RobotTask, quat_to_matrix
 
 NAME = "car_balance"
 STATE_NAMES = ("x", "xdot", "theta", "thetadot")
+STATE_UNITS = ("m", "m/s", "rad", "rad/s")
 OBSERVED = (0, 1)
 ACTION_STEPS = (-0.02, -0.01, 0.0, 0.01, 0.02)
 """Tool z displacement per control tick, m (up to 0.4 m/s at 20 Hz)."""
@@ -54,6 +55,7 @@ def null_prior(s: np.ndarray) -> np.ndarray:
 SPEC = TaskSpec(
     name=NAME,
     state_names=STATE_NAMES,
+    state_units=STATE_UNITS,
     observed=OBSERVED,
     num_actions=len(ACTION_STEPS),
     e_o=E_O,
@@ -158,3 +160,15 @@ class CarBalanceTask(RobotTask):
 
     def expert_difference(self, s: np.ndarray) -> np.ndarray:
         return expert_difference(s)
+
+    def overlay_point(self, data: mujoco.MjData, o: np.ndarray) -> np.ndarray:
+        """World position of the car's centre at x = o[0] on the track as it lies now: where
+        the viewer marks an observation (o_des) for a person."""
+        track = data.body("track")
+        return track.xpos + track.xmat.reshape(3, 3) @ np.array([float(o[0]), 0.0, CAR_HEIGHT])
+
+    def overlay_axes(self, data: mujoco.MjData) -> np.ndarray:
+        """(2, 3): the world direction in which each observed dim grows, for the viewer's
+        correction arrows; x and xdot both along the track."""
+        axis = data.body("track").xmat.reshape(3, 3)[:, 0].copy()
+        return np.stack([axis, axis])

@@ -28,6 +28,7 @@ from taspl_sim.tasks.base import Poses, RobotTask
 
 NAME = "object_pulling"
 STATE_NAMES = ("x_p", "y_p", "d", "phi")
+STATE_UNITS = ("m", "m", "m", "rad")
 OBSERVED = (0, 1)
 STEP_SIZES = (0.005, 0.015)
 """Tool step magnitudes per control tick, m."""
@@ -142,6 +143,7 @@ class ObjectPullingTask(RobotTask):
         self.spec = TaskSpec(
             name=NAME,
             state_names=STATE_NAMES,
+            state_units=STATE_UNITS,
             observed=OBSERVED,
             num_actions=len(ACTIONS),
             e_o=E_O,
@@ -227,3 +229,12 @@ class ObjectPullingTask(RobotTask):
     def expert_null(self, s: np.ndarray) -> np.ndarray:
         """n(s, o_des) at the expert's wish: the string taut and turned where the puck should go."""
         return self.steer(s, np.asarray(s[:2], dtype=float) + expert_difference(s))
+
+    def overlay_point(self, data: mujoco.MjData, o: np.ndarray) -> np.ndarray:
+        """World position of the puck's centre at o = [x_p, y_p] (the task's x, y are the
+        world's, on the table): where the viewer marks an observation (o_des)."""
+        return np.array([float(o[0]), float(o[1]), self.geometry.puck_half_height])
+
+    def overlay_axes(self, data: mujoco.MjData) -> np.ndarray:
+        """(2, 3): x_p and y_p grow along world x and y (the viewer's correction arrow)."""
+        return np.eye(3)[:2]

@@ -5,10 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.timer import Timer
 
@@ -40,24 +38,6 @@ def wall_timer(node: Node, period_s: float, callback: Callable[[], None]) -> Tim
     """A timer on the steady clock: input polling and status go on while a lockstep
     simulator's /clock (the node clock under use_sim_time) stands still."""
     return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-
-def spin(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
-    """Run the node until `stop()`, Ctrl-C or SIGTERM; a signal is a clean exit, never a trace.
-
-    rclpy's signal handler shuts the context down; if that lands between two
-    waits, the next one fails with "context is not valid" rather than
-    ExternalShutdownException, so any error once the context is down counts
-    as the shutdown it is.
-    """
-    try:
-        while rclpy.ok() and not stop():
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
 
 
 class Status:

@@ -9,6 +9,10 @@ TaskState on /taspl/state the node maps the newest input of each source to h
 one Correction stamped like that state (source "joystick"). A Joy message
 older than `joy_timeout_s` counts as released, so a dead joy node cannot keep
 correcting. Joy messages the mapping cannot read are rejected and counted.
+Session buttons (pause, end the episode, save, watch the policy alone) call the
+learner's services on their press, deadman or not; the learner's status, each
+correction as it lands and each answer show on one status line
+(`console.StatusConsole`, plain lines when stdout is not a terminal).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from sensor_msgs.msg import Joy
 
 from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import Correction, TaskState
+from taspl_teleop.console import StatusConsole
 from taspl_teleop.evdev_joystick import EvdevJoystick
 from taspl_teleop.joy_mapping import BadJoyInput, JoyMapping, combine
 from taspl_teleop.nodes.common import (
@@ -33,6 +38,8 @@ from taspl_teleop.nodes.common import (
     declare_parameters,
     wall_timer,
 )
+from taspl_teleop.nodes.learner_link import LearnerLink
+from taspl_teleop.session_actions import ButtonEdges, SessionBindings
 
 PARAMETERS = {
     "axes": "axis index per observed dim (-1: none), joy / jstest order",
@@ -47,6 +54,11 @@ PARAMETERS = {
     "evdev_poll_period_s": "how often the evdev device is read",
     "reconnect_period_s": "how often a missing evdev device is looked for",
     "status_period_s": "period of the DiagnosticArray on /diagnostics",
+    "pause_button": "button index that pauses and resumes the learner (-1: none)",
+    "end_episode_button": "button index that ends the episode now (-1: none)",
+    "save_button": "button index that saves the models (-1: none)",
+    "watch_button": "button index that switches to execute to watch the policy, and back (-1)",
+    "learner_node": "the learner node whose status is shown and whose services the buttons call",
 }
 
 
@@ -63,6 +75,13 @@ class JoystickTeleop(Node):
             enable_button=p["enable_button"],
         )
         self.joy_timeout_s = p["joy_timeout_s"]
+        actions = ("pause", "end_episode", "save", "watch")
+        buttons = SessionBindings({a: p[f"{a}_button"] for a in actions})
+        if self.mapping.enable_button in buttons.inputs.values():
+            raise ValueError(f"enable_button {self.mapping.enable_button} is a session button")
+        self.edges = {"joy": ButtonEdges(buttons), "evdev": ButtonEdges(buttons)}
+        self.console = StatusConsole(sys.stdout, sys.stdout.isatty())
+        self.learner = LearnerLink(self, p["learner_node"], self.console, "joystick")
         self.status = Status(self, p["status_period_s"])
         for key in ("joy_msgs", "rejected_joy", "states", "bad_states", "corrections"):
             self.status.set(key, 0)
@@ -88,11 +107,13 @@ class JoystickTeleop(Node):
             f"joystick teacher: axes {list(self.mapping.axes)} (signs "
             f"{list(self.mapping.signs)}), dead zone {self.mapping.dead_zone}, hold button "
             f"{self.mapping.enable_button} to correct; inputs: "
-            f"{p['joy_topic'] or 'no joy topic'}{', evdev' if self.evdev else ''}"
+            f"{p['joy_topic'] or 'no joy topic'}{', evdev' if self.evdev else ''}; "
+            + "; ".join(line.strip() for line in buttons.help_lines("button"))
         )
 
     def _poll_evdev(self) -> None:
         self._evdev_input = self.evdev.poll(time.monotonic())
+        self._session_buttons("evdev", self._evdev_input)
         self.status.set("evdev_connected", self.evdev.connected)
         self.status.set("evdev_disconnects", self.evdev.disconnects)
 
@@ -103,6 +124,13 @@ class JoystickTeleop(Node):
             self._joy = None
             return
         self._joy, self._joy_time = snapshot, time.monotonic()
+        self._session_buttons("joy", snapshot)
+
+    def _session_buttons(self, source: str, snapshot: tuple[list[float], list[int]] | None) -> None:
+        if snapshot is None:
+            return self.edges[source].release_all()
+        for action in self.edges[source].pressed(snapshot[1]):
+            self.learner.act(action)
 
     def _readable(self, snapshot: tuple[list[float], list[int]], what: str) -> bool:
         try:
@@ -132,10 +160,13 @@ class JoystickTeleop(Node):
         self.status.set("enabled", h is not None)
         if h is not None and any(h):
             self._pub.publish(correction(h, state.header.stamp, state.header.frame_id, "joystick"))
+            self.learner.sent(h)
             self.status.count("corrections")
+        self.learner.names = [state.names[i] for i in state.observed if i < len(state.names)]
 
     def close(self) -> None:
         """Release the input device (spin_node calls this on the way out)."""
+        self.console.close()
         if self.evdev is not None:
             self.evdev.close()
 

@@ -6,6 +6,10 @@ act on and, if any, publishes one Correction stamped like that state on
 /taspl/correction (source "keyboard"); ticks without a key publish nothing.
 Keys come from the terminal on stdin when it is one, and as GLFW key codes
 (std_msgs/Int32) on `viewer_key_topic`, which the sim's viewer forwards.
+Session keys (pause, end the episode, save, watch the policy alone) call the
+learner's services (`learner_link.LearnerLink`). The bottom line of the terminal
+shows the learner's status, each correction as it lands and each session key's
+answer (`console.StatusConsole`; plain lines when stdout is not a terminal).
 Ctrl-C or Ctrl-D quits; "?" prints the help again. The terminal is restored
 on every exit path.
 """
@@ -16,13 +20,13 @@ import contextlib
 import sys
 import time
 
-import rclpy
 from rclpy.node import Node
 from std_msgs.msg import Int32
 
-from taspl_core.nodes.node_main import YamlParameters, help_or_init
+from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import Correction, TaskState
-from taspl_teleop.keys import HeldKeys, KeyDecoder, KeyMap, glfw_key_name
+from taspl_teleop.console import StatusConsole
+from taspl_teleop.keys import HeldKeys, KeyDecoder, KeyMap, glfw_key_name, normalize_key
 from taspl_teleop.nodes.common import (
     CORRECTION_TOPIC,
     RELIABLE,
@@ -31,9 +35,10 @@ from taspl_teleop.nodes.common import (
     Status,
     correction,
     declare_parameters,
-    spin,
     wall_timer,
 )
+from taspl_teleop.nodes.learner_link import LearnerLink
+from taspl_teleop.session_actions import SessionBindings
 from taspl_teleop.terminal import RawTerminal
 
 PARAMETERS = {
@@ -45,6 +50,11 @@ PARAMETERS = {
     "poll_period_s": "how often the terminal is read",
     "viewer_key_topic": "GLFW key codes (std_msgs/Int32) from a MuJoCo viewer window",
     "status_period_s": "period of the DiagnosticArray on /diagnostics",
+    "pause_key": "the key that pauses and resumes the learner ('' for none)",
+    "end_episode_key": "the key that ends the episode now ('' for none)",
+    "save_key": "the key that saves the models ('' for none)",
+    "watch_key": "the key that switches to execute to watch the policy, and back ('' for none)",
+    "learner_node": "the learner node whose status is shown and whose services the keys call",
 }
 QUIT_KEYS = ("ctrl-d",)
 HELP_KEY = "?"
@@ -53,15 +63,21 @@ HELP_KEY = "?"
 class KeyboardTeleop(Node):
     """Keys -> Correction, one per TaskState while a key acts (see the module docstring)."""
 
-    def __init__(self, terminal: RawTerminal | None) -> None:
+    def __init__(self, terminal: RawTerminal | None, console: StatusConsole) -> None:
         super().__init__("keyboard")
         p = declare_parameters(self, "taspl_teleop", "keyboard", PARAMETERS)
         self.keymap = KeyMap(p["more_keys"], p["less_keys"])
+        keys = {a: normalize_key(p[f"{a}_key"]) for a in ("pause", "end_episode", "save", "watch")}
+        self.session_keys = SessionBindings(keys)
+        if clash := [k for k in self.session_keys.inputs.values() if self.keymap.action(k)]:
+            raise ValueError(f"session keys {clash} are also correction keys")
+        self.console = console
         self.held = HeldKeys(p["repeat_interval_s"], p["release_s"], p["tap_timeout_s"])
         self.terminal = terminal
         self.decoder = KeyDecoder()
         self.quit_requested = False
         self._dim_names: list[str] = []
+        self._dim_labels: list[str] = []
         self.status = Status(self, p["status_period_s"])
         for key in ("keys", "unknown_keys", "corrections", "states", "bad_states"):
             self.status.set(key, 0)
@@ -69,6 +85,7 @@ class KeyboardTeleop(Node):
         self._pub = self.create_publisher(Correction, CORRECTION_TOPIC, RELIABLE)
         self.create_subscription(TaskState, STATE_TOPIC, self._on_state, SENSOR)
         self.create_subscription(Int32, p["viewer_key_topic"], self._on_viewer_key, 10)
+        self.learner = LearnerLink(self, p["learner_node"], console, "keyboard")
         if terminal is not None:
             wall_timer(self, p["poll_period_s"], self._poll_terminal)
         else:
@@ -80,12 +97,15 @@ class KeyboardTeleop(Node):
     def _print_help(self) -> None:
         lines = [
             "TaSPL keyboard teacher: tap a key for one correction, hold it for a stream.",
-            *self.keymap.help_lines(self._dim_names),
+            *(self.keymap.help_lines(self._dim_labels) if self._dim_labels else []),
+            *self.session_keys.help_lines(),
             "  ? help again, Ctrl-C or Ctrl-D quit.",
         ]
         if not self._dim_names:
-            lines.append(f"  (waiting for the task state on {STATE_TOPIC})")
-        print("\n".join(lines), flush=True)
+            lines.append(
+                f"  (the keys of the task's dims come with its first state on {STATE_TOPIC})"
+            )
+        self.console.print("\n".join(lines))
 
     def _poll_terminal(self) -> None:
         try:
@@ -110,6 +130,9 @@ class KeyboardTeleop(Node):
         if key == HELP_KEY:
             self._print_help()
             return
+        if (session_action := self.session_keys.action(key)) is not None:
+            self.learner.act(session_action)
+            return
         action = self.keymap.action(key)
         if action is None:
             self.status.count("unknown_keys")
@@ -133,32 +156,33 @@ class KeyboardTeleop(Node):
             return
         names = [state.names[i] if i < len(state.names) else f"dim {i}" for i in state.observed]
         if names != self._dim_names:
-            self._dim_names = names
+            units = [state.units[i] if i < len(state.units) else "" for i in state.observed]
+            self._dim_names = self.learner.names = names
+            self._dim_labels = [f"{n} [{u}]" if u else n for n, u in zip(names, units, strict=True)]
             self._print_help()
         h = self.held.tick(dims, time.monotonic())
         if any(h):
             self._pub.publish(correction(h, state.header.stamp, state.header.frame_id, "keyboard"))
+            self.learner.sent(h)
             self.status.count("corrections")
 
 
 def main(args: list[str] | None = None) -> int:
-    argv = sys.argv if args is None else args
     help_ = (YamlParameters("taspl_teleop", PARAMETERS),)
-    if (early := help_or_init("keyboard", __doc__, argv, help_)) is not None:
-        return early
-    node = None
     with contextlib.ExitStack() as restore:  # the terminal is put back on every way out
         terminal = (
             restore.enter_context(RawTerminal(sys.stdin.fileno())) if sys.stdin.isatty() else None
         )
-        try:
-            node = KeyboardTeleop(terminal)
-            spin(node, stop=lambda: node.quit_requested)
-        finally:
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-    return 0
+        console = StatusConsole(sys.stdout, sys.stdout.isatty())
+        restore.callback(console.close)
+        return spin_node(
+            lambda: KeyboardTeleop(terminal, console),
+            "keyboard",
+            __doc__,
+            args,
+            help_,
+            done=lambda node: node.quit_requested,
+        )
 
 
 if __name__ == "__main__":
