@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taspl_core.bags.bag_io import BagWriter, read_messages
+from taspl_core.bags.bag_io import BagWriter, read_messages, recover
 from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.nodes.bag_info import project_typestore
 from tests.core.test_agent import SPEC, new_agent, physics
@@ -43,8 +43,11 @@ def old_typestore():
     return store
 
 
-def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=(), store=None) -> int:
-    """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections."""
+def write_teaching_bag(
+    path: Path, episodes: int = 4, steps: int = 100, skip=(), store=None, killed=False
+) -> int:
+    """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections.
+    `killed`: flushed after each episode and never closed, as a recorder killed mid-run."""
     store = store or project_typestore()
     types = store.types
 
@@ -114,7 +117,10 @@ def write_teaching_bag(path: Path, episodes: int = 4, steps: int = 100, skip=(),
             s = physics(s, a)
             tick += 1
         tick += 3  # the reset between episodes
-    bag.close()
+        if killed:
+            bag.flush()
+    if not killed:
+        bag.close()
     return corrections
 
 
@@ -137,6 +143,15 @@ def test_a_bag_recorded_before_the_messages_grew_fields_still_retrains(tmp_path:
     assert len(data.pairs[0]) == corrections and len(data.triplets[0]) == 2 * 99
     (_, _, first), *_ = read_messages([tmp_path / "old"], ["/taspl/state"], project_typestore())
     assert first.names == ["x", "v"] and not hasattr(first, "units")  # read as recorded
+
+
+def test_an_old_bag_cut_off_is_recovered_with_its_own_types(tmp_path: Path) -> None:
+    write_teaching_bag(tmp_path / "old", episodes=2, store=old_typestore(), killed=True)
+    assert not (tmp_path / "old" / "metadata.yaml").exists()
+    info = recover(tmp_path / "old", tmp_path / "saved", project_typestore())
+    assert info.topics and all(t.count > 0 for t in info.topics)
+    states = list(read_messages([tmp_path / "saved"], ["/taspl/state"], project_typestore()))
+    assert len(states) > 50 and states[0][2].names == ["x", "v"]
 
 
 def test_retrained_dynamics_predict_the_recorded_physics(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import threading
@@ -48,3 +49,26 @@ def test_requested_stop_ends_every_node_cleanly(graph) -> None:
     assert sup.wait() == 0
     assert time.monotonic() - start < 10
     assert [r.popen.returncode for r in sup.running] == [0, 0]
+
+
+def test_a_hung_up_terminal_stops_every_node_of_bringup(graph, tmp_path: Path) -> None:
+    """Closing the terminal sends bringup SIGHUP; its nodes, in their own sessions, hear
+    nothing of it: bringup must stop them, or a closed window leaves a robot's nodes up."""
+    bringup = graph.spawn(
+        ["bringup", "--teacher", "none", "--mode", "execute", "--explore-steps", "0",
+         "--checkpoint-dir", str(tmp_path / "models")]
+    )  # fmt: skip
+    log = bringup.wait_for_log("learner ready", timeout=60)
+    pids = [int(pid) for pid in re.findall(r"started \S+ as \S+ \(pid (\d+)\)", log)]
+    assert len(pids) >= 4
+    os.kill(bringup.pid, signal.SIGHUP)
+    assert bringup.popen.wait(30) == 0
+
+    def gone(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[1].split()[0] == "Z"
+
+    graph.wait_until(lambda: all(gone(pid) for pid in pids), 20, "every node stopped")

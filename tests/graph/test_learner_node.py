@@ -128,8 +128,9 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         assert paused.success and paused.message == "paused"
         graph.wait_until(lambda: status and status[-1].paused, 10, "LearnerStatus.paused")
         states.publish(state(31))
+        time.sleep(1.5)  # longer than teacher_timeout: while paused the teacher is not late
         corrections.publish(correction(31, [0, 1]))
-        time.sleep(1.5)  # longer than teacher_timeout: paused, even a late teacher waits
+        time.sleep(0.3)
         assert len(steps) == 1, "stepped while paused"
 
         resumed = call(graph, SetBool, "/learner/pause", SetBool.Request(data=False))
@@ -139,9 +140,16 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         graph.wait_until(lambda: status[-1].episode_corrections == 2, 10, "both corrections")
         assert not status[-1].paused and status[-1].episode_step == 2
 
+        # The end comes with the next state, as by time: no step of this episode lands in
+        # the next one.
         ended = call(graph, Trigger, "/learner/end_episode", Trigger.Request())
-        assert ended.success and "episode 0 ended by request" in ended.message
+        assert ended.success and "episode 0 ends at the next state" in ended.message
+        time.sleep(0.3)
+        assert status[-1].episode == 0
+        states.publish(state(32))
+        corrections.publish(correction(32, [1, 0]))
         graph.wait_until(lambda: status[-1].episode == 1, 10, "episode 1")
+        assert len(steps) == 2  # state 32 ended the episode: no step for it
     assert "episode 0 (teach): return" in learner.wait_for_log("episode 0 (teach)")
 
 

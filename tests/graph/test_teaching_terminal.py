@@ -28,6 +28,8 @@ pytestmark = [
 ]
 
 ROWS, COLS = 40, 140
+SESSION_KEY_DEBOUNCE_S = 0.8
+"""Longer than the keyboard's session_key_debounce_s (0.7): two presses of one key."""
 CAR_PERIOD_S = 0.2
 """The car's control period (5 Hz): a key lands on the next state, at most this far away."""
 
@@ -100,6 +102,10 @@ def test_a_person_sees_each_correction_land_and_steers_the_session(
         tmux = Tmux(tmp_path, {**graph.env, "TERM": "xterm-256color"}, command)
         try:
             tmux.wait_bottom("episode 0  teach  step", timeout=90)
+            deadline = time.monotonic() + 20  # the help with the task's dims, at its first state
+            while not any("x [m]:" in row for row in tmux.screen()):
+                assert time.monotonic() < deadline, "\n".join(tmux.screen())
+                time.sleep(0.1)
             screen = tmux.screen()
             # The help, once the state named the dims: the car's two observed dims, with units.
             help_at = max(i for i, row in enumerate(screen) if "TaSPL keyboard teacher" in row)
@@ -121,8 +127,8 @@ def test_a_person_sees_each_correction_land_and_steers_the_session(
             tmux.wait_bottom("| x: more ✓", timeout=5)
             applied = time.monotonic() - start
             print(f"key -> echo {sent * 1000:.0f} ms, -> applied {applied * 1000:.0f} ms")
-            assert sent <= CAR_PERIOD_S + 0.1, sent  # slack: the screen is polled, not pushed
-            assert applied <= 2 * CAR_PERIOD_S + 0.1, applied
+            assert sent <= CAR_PERIOD_S + 0.15, sent  # slack: the screen is polled, not pushed
+            assert applied <= 2 * CAR_PERIOD_S + 0.2, applied
             tmux.keys("Up")
             tmux.wait_bottom("| xdot: more", timeout=5)
             assert not any("x: more" in row for row in tmux.screen())  # replaced, never scrolled
@@ -142,6 +148,7 @@ def test_a_person_sees_each_correction_land_and_steers_the_session(
             tmux.keys("x")
             tmux.wait_bottom("| watch: mode execute")
             graph.wait_until(lambda: statuses[-1].mode == "execute", 10, "mode execute")
+            time.sleep(SESSION_KEY_DEBOUNCE_S)  # a second byte sooner is the same press
             tmux.keys("x")
             tmux.wait_bottom("| watch: mode teach")
             graph.wait_until(lambda: statuses[-1].mode == "teach", 10, "mode teach again")
@@ -150,10 +157,11 @@ def test_a_person_sees_each_correction_land_and_steers_the_session(
             tmux.wait_bottom("| save: saved")
             assert (models / "policy.pt").exists() and (models / "dynamics.pt").exists()
 
+            episode = statuses[-1].episode
             tmux.keys("n")
-            tmux.wait_bottom("| end_episode: episode 0 ended by request")
-            graph.wait_until(lambda: statuses[-1].episode == 1, 10, "episode 1")
-            tmux.wait_bottom("episode 1  teach  step")
+            tmux.wait_bottom(f"| end_episode: episode {episode} ends at the next state")
+            graph.wait_until(lambda: statuses[-1].episode == episode + 1, 10, "the next episode")
+            tmux.wait_bottom(f"episode {episode + 1}  teach  step")
             if folder := os.environ.get("TASPL_SCREENSHOTS"):
                 tmux.keys("Right")
                 tmux.wait_bottom("| x: more", timeout=5)

@@ -250,6 +250,10 @@ def test_the_viewer_shows_o_des_the_correction_the_path_and_the_status(
             20.0,
             "o_des, status and correction at the viewer",
         )
+        viewer = shown.viewer
+        shown.spin_until(  # the window's text is set on its own thread: wait for the hand-over
+            lambda: any(viewer.texts) and viewer.texts_shown == viewer.texts, 20.0, "the text"
+        )
         on = shown.capture()
         assert overlay.status == status_text(STATUS)  # the teachers' line, one formatter
         assert shown.viewer.texts[1].splitlines()[0] == status_text(STATUS)
@@ -272,6 +276,11 @@ def test_the_viewer_shows_o_des_the_correction_the_path_and_the_status(
             if reference is None
             else shown.project(np.column_stack([reference.points, np.zeros(len(reference.points))]))
         )
+        for _ in range(3):  # under load a frame can settle before the overlay's frame lands
+            head_changed = np.abs(on - off).max(axis=-1) > 8
+            if head_changed[disk(head_changed.shape, px_head, 0.7 * px_radius)].mean() > 0.9:
+                break
+            on = shown.capture()
     finally:
         shown.close()
 

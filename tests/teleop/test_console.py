@@ -5,13 +5,14 @@ from __future__ import annotations
 import io
 import os
 import pty
+import select
 import types
 
 import pytest
 
 from taspl_core.method.readout import correction_text, status_text
 from taspl_teleop.console import StatusConsole
-from taspl_teleop.session_actions import ButtonEdges, SessionBindings
+from taspl_teleop.session_actions import ButtonEdges, KeyPresses, SessionBindings
 
 
 def status(**fields) -> types.SimpleNamespace:
@@ -34,9 +35,16 @@ def test_a_correction_reads_by_dim_name() -> None:
     assert correction_text([0, 0], ["x", "xdot"]) == "no change"
 
 
+def drain(master: int) -> str:
+    """All the pty has to give: read until nothing more comes for 0.2 s."""
+    chunks = []
+    while select.select([master], [], [], 0.2)[0]:
+        chunks.append(os.read(master, 65536))
+    return b"".join(chunks).decode()
+
+
 def test_in_a_terminal_the_status_line_is_drawn_on_the_bottom_row_outside_the_scroll() -> None:
     master, slave = pty.openpty()
-    os.set_blocking(master, False)
     with os.fdopen(slave, "w", closefd=True) as out:
         os.system(f"stty rows 30 cols 60 < {os.ttyname(slave)}")
         console = StatusConsole(out, terminal=True)
@@ -44,7 +52,7 @@ def test_in_a_terminal_the_status_line_is_drawn_on_the_bottom_row_outside_the_sc
         console.show(event="x: more")
         console.print("a help line")
         console.close()
-        written = os.read(master, 65536).decode()
+        written = drain(master)
     os.close(master)
     assert "\x1b[1;29r" in written  # rows 1..29 scroll, row 30 is the status line's
     drawn = [part for part in written.split("\x1b7") if part.startswith("\x1b[30;1H")]
@@ -59,7 +67,7 @@ def test_a_long_status_line_is_cut_to_the_terminal_width() -> None:
     with os.fdopen(slave, "w", closefd=True) as out:
         os.system(f"stty rows 10 cols 20 < {os.ttyname(slave)}")
         StatusConsole(out, terminal=True).show(status="x" * 50)
-        written = os.read(master, 65536).decode()
+        written = drain(master)
     os.close(master)
     assert "x" * 19 in written and "x" * 20 not in written
 
@@ -104,6 +112,36 @@ def test_a_button_acts_once_on_its_press_however_long_it_is_held() -> None:
     assert edges.pressed([0, 0, 0, 1, 0, 0, 0, 1]) == []  # still held
     assert edges.pressed([0] * 8) == []
     assert edges.pressed([0, 0, 0, 0, 0, 0, 0, 1]) == ["pause"]
-    edges.release_all()  # the pad unplugged with the button down
-    assert edges.pressed([0, 0, 0, 0, 0, 0, 0, 1]) == ["pause"]
+    assert edges.pressed([]) == []  # the pad unplugged with the button down: no buttons
+    assert edges.pressed([0, 0, 0, 0, 0, 0, 0, 1]) == ["pause"]  # back, still held: a press
     assert edges.pressed([0, 0, 0]) == []  # a pad with fewer buttons
+
+
+def test_a_held_session_key_is_one_press() -> None:
+    presses = KeyPresses(debounce_s=0.7)
+    # A tap, then the key held: the terminal's autorepeat starts after 0.5 s, every 30 ms.
+    times = [0.0, 0.5, *(0.5 + 0.03 * i for i in range(1, 30))]
+    assert [presses.fresh("p", t) for t in times].count(True) == 1
+    assert presses.fresh("p", times[-1] + 0.8)  # let go, pressed again: a second press
+    assert presses.fresh("n", times[-1] + 0.81)  # another key is its own
+
+
+def test_a_resized_terminal_gets_its_scroll_region_again_and_the_old_row_cleared() -> None:
+    master, slave = pty.openpty()
+    with os.fdopen(slave, "w", closefd=True) as out:
+        os.system(f"stty rows 30 cols 60 < {os.ttyname(slave)}")
+        console = StatusConsole(out, terminal=True)
+        console.show(status="episode 0")
+        drain(master)
+        os.system(f"stty rows 40 cols 60 < {os.ttyname(slave)}")  # taller: row 30 is mid-screen
+        console.show(status="episode 1")
+        written = drain(master)
+        os.system(f"stty rows 40 cols 100 < {os.ttyname(slave)}")  # wider only: again
+        console.show(status="episode 2")
+        wider = drain(master)
+        console.close()
+        console.close()  # twice is fine
+    os.close(master)
+    assert "\x1b[30;1H\x1b[2K" in written and "\x1b[1;39r" in written
+    assert "\x1b[40;1H" in written and "episode 1" in written
+    assert "\x1b[1;39r" in wider and "episode 2" in wider

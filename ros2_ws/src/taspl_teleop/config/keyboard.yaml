@@ -23,4 +23,7 @@ keyboard:
     end_episode_key: "n" # ~/end_episode: end it now, the next one starts
     save_key: "m"        # ~/save_models into the learner's checkpoint_dir
     watch_key: "x"       # ~/set_mode execute (the policy alone), again: back
+    # A held key's autorepeat starts after 250-660 ms: bytes of one session key
+    # closer than this are one press (holding p pauses once).
+    session_key_debounce_s: 0.7
     learner_node: learner

@@ -12,6 +12,7 @@ episode, the mode or the pause changes, and each correction that landed
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from typing import TextIO
@@ -29,7 +30,7 @@ class StatusConsole:
         self.repeat_s = repeat_s
         self.status = ""
         self.event = ""
-        self._rows = 0
+        self._size_set: tuple[int, int] | None = None
         self._plain_key: tuple | None = None
         self._last_event: tuple[str, float, int] = ("", float("-inf"), 0)
 
@@ -40,13 +41,15 @@ class StatusConsole:
             return 24, 80
         return size.lines or 24, size.columns or 80  # a pty nobody sized reads 0 x 0
 
-    def _region(self, rows: int) -> None:
-        """Scroll only rows 1..rows-1, the cursor kept where it was (inside the region)."""
-        if rows < 3:
-            self._rows = rows
-            return
-        self.out.write(f"\n{SAVE}{ESC}[1;{rows - 1}r{RESTORE}{ESC}[1A")
-        self._rows = rows
+    def _region(self, size: tuple[int, int]) -> None:
+        """Scroll only rows 1..rows-1, the cursor kept where it was (inside the region). Sent
+        again on every resize: terminals reset the region when their size changes, and the
+        old status row (now mid-screen if the terminal grew) is cleared."""
+        if self._size_set is not None and self._size_set[0] != size[0]:
+            self.out.write(f"{SAVE}{ESC}[{self._size_set[0]};1H{ESC}[2K{RESTORE}")
+        if size[0] >= 3:
+            self.out.write(f"\n{SAVE}{ESC}[1;{size[0] - 1}r{RESTORE}{ESC}[1A")
+        self._size_set = size
 
     def show(self, status: str | None = None, event: str | None = None, key: tuple = ()) -> None:
         """Update the status text and/or the last event and redraw.
@@ -61,8 +64,8 @@ class StatusConsole:
             self._plain(status, event, key)
             return
         rows, cols = self._size()
-        if rows != self._rows:
-            self._region(rows)
+        if (rows, cols) != self._size_set:
+            self._region((rows, cols))
         text = self.status + (f"  | {self.event}" if self.event else "")
         line = f"{ESC}[{rows};1H{ESC}[7m{text[: max(cols - 1, 1)]}{ESC}[0m{ESC}[K"
         self.out.write(SAVE + line + RESTORE)
@@ -91,9 +94,12 @@ class StatusConsole:
             self.show()
 
     def close(self) -> None:
-        """Give the whole screen back to scrolling and clear the status row."""
-        if self.terminal and self._rows >= 3:
+        """Give the whole screen back to scrolling and clear the status row (safe to call
+        more than once, and on a terminal that has hung up)."""
+        if self.terminal and self._size_set is not None:
+            rows = self._size()[0]
             reset = f"{SAVE}{ESC}[r{RESTORE}"  # DECSTBM homes the cursor: keep it where it is
-            self.out.write(f"{reset}{SAVE}{ESC}[{self._rows};1H{ESC}[2K{RESTORE}")
-            self.out.flush()
-        self._rows = 0
+            with contextlib.suppress(OSError, ValueError):
+                self.out.write(f"{reset}{SAVE}{ESC}[{rows};1H{ESC}[2K{RESTORE}")
+                self.out.flush()
+        self._size_set = None

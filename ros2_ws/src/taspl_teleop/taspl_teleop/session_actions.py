@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 ACTIONS = {
     "pause": "pause / resume the learner",
-    "end_episode": "end the episode now",
+    "end_episode": "end the episode (at the next state)",
     "save": "save the models",
     "watch": "watch the policy alone (execute) / back",
 }
@@ -57,6 +57,15 @@ class ButtonEdges:
         self._down = down
         return actions
 
-    def release_all(self) -> None:
-        """The pad went away: its buttons count as up."""
-        self._down = set()
+
+class KeyPresses:
+    """A terminal key's bytes -> presses: bytes of one key closer than `debounce_s` are the
+    autorepeat of a held key, one press (a terminal reports no key releases)."""
+
+    def __init__(self, debounce_s: float) -> None:
+        self.debounce_s = debounce_s
+        self._last: dict[str, float] = {}
+
+    def fresh(self, key: str, t: float) -> bool:
+        last, self._last[key] = self._last.get(key, float("-inf")), t
+        return t - last > self.debounce_s

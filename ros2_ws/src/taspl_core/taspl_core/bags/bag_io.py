@@ -253,10 +253,22 @@ def recorded_typestore(connections: Sequence[Any], typestore: Typestore) -> Type
     """The types as the bag recorded them where it holds their definitions, else
     `typestore`'s: a bag from before a message grew a field (TaskState's `units`) still
     reads, its messages without that field."""
+    return typestore_with(
+        {
+            conn.msgtype: conn.msgdef.data
+            for conn in connections
+            if conn.msgdef.format == MessageDefinitionFormat.MSG and conn.msgdef.data
+        },
+        typestore,
+    )
+
+
+def typestore_with(definitions: dict[str, str], typestore: Typestore) -> Typestore:
+    """`typestore` with the types of `definitions` (msgtype -> ros2msg text, dependencies
+    included, as bags store them) in place of its own; itself if they are the same."""
     recorded: dict[str, Any] = {}
-    for conn in connections:
-        if conn.msgdef.format == MessageDefinitionFormat.MSG and conn.msgdef.data:
-            recorded.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+    for msgtype, text in definitions.items():
+        recorded.update(get_types_from_msg(text, msgtype))
     if all(typestore.fielddefs.get(name) == fields for name, fields in recorded.items()):
         return typestore
     store = get_typestore(Stores.EMPTY)
@@ -282,26 +294,36 @@ def recover(damaged: Path, output: Path, typestore: Typestore) -> BagInfo:
     mcap_file = next(damaged.glob("*.mcap"), None) if damaged.is_dir() else damaged
     if mcap_file is None or not mcap_file.exists():
         raise FileNotFoundError(f"no .mcap file at {damaged}")
-    schemas: dict[int, str] = {}
+    schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    writer = BagWriter(output, typestore)
+    writer = None
     try:
         with mcap_file.open("rb") as stream:
             try:
                 for record in StreamReader(stream).records:
                     if isinstance(record, Schema):
-                        schemas[record.id] = record.name
+                        schemas[record.id] = record
                     elif isinstance(record, Channel):
                         channels[record.id] = record
                     elif isinstance(record, Message):
+                        if writer is None:  # the schemas come first: write with the recorded types
+                            writer = BagWriter(output, _schema_typestore(schemas, typestore))
                         channel = channels[record.channel_id]
                         if not writer.has_topic(channel.topic):
                             dumped = channel.metadata.get("offered_qos_profiles", "")
                             qos = parse_qos(dumped) if dumped else []
-                            writer.add_topic(channel.topic, schemas[channel.schema_id], qos)
+                            writer.add_topic(channel.topic, schemas[channel.schema_id].name, qos)
                         writer.write(channel.topic, record.log_time, record.data)
             except (McapError, EOFError, ValueError, KeyError):
                 pass  # the cut: everything before it has been copied
     finally:
-        writer.close()
+        (writer or BagWriter(output, typestore)).close()
     return bag_info(output)
+
+
+def _schema_typestore(schemas: dict[int, Schema], typestore: Typestore) -> Typestore:
+    """The types of an MCAP file's ros2msg schemas over `typestore`'s."""
+    return typestore_with(
+        {s.name: s.data.decode() for s in schemas.values() if s.encoding == "ros2msg" and s.data},
+        typestore,
+    )

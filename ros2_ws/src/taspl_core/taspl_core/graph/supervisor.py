@@ -57,14 +57,14 @@ class Supervisor:
         self,
         resolve: Callable[[NodeSpec], Path],
         env: dict[str, str] | None = None,
-        log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
+        log: Callable[[str], None] | None = None,
         log_dir: Path | None = None,
     ) -> None:
         """`log_dir`: write each node's output to <log_dir>/<name>.log instead of the terminal."""
         self.resolve = resolve
         self.log_dir = log_dir
         self.env = dict(os.environ if env is None else env)
-        self.log = log
+        self.log = log or _print_line
         self.running: list[Running] = []
         self.params_dir = Path(tempfile.mkdtemp(prefix="taspl_params_"))
         self._stop_requested = False
@@ -134,3 +134,9 @@ class Supervisor:
                 with suppress(ProcessLookupError):
                     os.killpg(r.popen.pid, signal.SIGKILL)
                 r.popen.wait(5)
+
+
+def _print_line(line: str) -> None:
+    """To stderr; a terminal that has hung up (EIO) must not stop the graph's stop."""
+    with suppress(OSError):
+        print(line, file=sys.stderr, flush=True)

@@ -135,6 +135,11 @@ class LockstepPairing:
         pending, self._pending = self._pending, None
         return None if pending is None else pending[1]
 
+    @property
+    def waiting(self) -> bool:
+        """A state waits for its correction."""
+        return self._pending is not None
+
 
 def missing_peers(
     cfg: LearnerSettings, step_readers: int, unread: list[str], teachers: int
@@ -243,6 +248,7 @@ class LearnerSession:
         self.episode: Episode | None = None
         self.paused = False
         self._held: tuple[Any, Any] | None = None
+        self.end_requested = False
 
     def tick(self, s: np.ndarray, h: np.ndarray | None) -> Decision | None:
         """The decision for state `s`; None when the episode ends at `s` (call end())."""
@@ -259,7 +265,7 @@ class LearnerSession:
                 self.number, self.agent.mode, self.max_steps, self.task.reward,
                 self.task.success, metric,
             )  # fmt: skip
-        if self.episode.observe(s):
+        if self.episode.observe(s) or self.end_requested:
             return None
         decision = self.agent.act(s, h)
         self.episode.act(s, decision.corrected)
@@ -270,6 +276,7 @@ class LearnerSession:
         record = self.episode.record()
         self.log.append(record)
         self.agent.end_episode()
+        self.end_requested = False
         ok, message = save_models(self.agent, self.checkpoint_dir, "both")
         if not ok:
             self.log_line(message)
@@ -320,6 +327,19 @@ class LearnerSession:
             return True, f"already {'paused' if paused else 'running'}"
         self.paused = paused
         return True, "paused" if paused else "resumed"
+
+    def request_end(self) -> tuple[bool, str]:
+        """The ~/end_episode service: the episode ends at the next state, as by time (a step
+        already sent lands in this episode, never in the next)."""
+        if self.episode is None:
+            return False, "no episode is running"
+        self.end_requested = True
+        return True, f"episode {self.number} ends at the next state"
+
+    @property
+    def holding(self) -> bool:
+        """A state arrived while paused and waits for the resume."""
+        return self._held is not None
 
     def hold(self, state: Any, correction: Any) -> None:
         """Keep the (state, correction) that arrived while paused, the newest only."""

@@ -118,8 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     supervisor.log(
         f"[bringup] discovery {env[DISCOVERY]}{hint}, ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')}"
     )
-    signal.signal(signal.SIGINT, supervisor.request_stop)
-    signal.signal(signal.SIGTERM, supervisor.request_stop)
+    # SIGHUP too: a closed terminal must not leave the nodes (in their own sessions) running.
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, supervisor.request_stop)
     supervisor.start(specs)
     return supervisor.wait()
 

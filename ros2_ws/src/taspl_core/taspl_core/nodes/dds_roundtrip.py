@@ -19,6 +19,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from taspl_core.nodes import qos
+from taspl_core.nodes.node_main import spin_node
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 
 MESSAGE_TYPES = (Correction, TaskState, StepCommand, LearnerStatus)
@@ -86,12 +87,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=60.0, help="seconds before giving up")
     args = parser.parse_args(args_in)
 
+    if args.role == "echo":  # a node like the graph's: SIGINT and SIGTERM stop it cleanly
+        ros_args = [a for a in (sys.argv if argv is None else argv) if a not in ("echo",)]
+        return spin_node(Echo, "dds_roundtrip", __doc__, ros_args)
     rclpy.init()
-    node = Echo() if args.role == "echo" else Ping(args.count, args.rate)
+    node = Ping(args.count, args.rate)
     try:
-        if args.role == "echo":
-            rclpy.spin(node)
-            return 0
         deadline = time.monotonic() + args.timeout
         while not node.done() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)

@@ -119,8 +119,17 @@ class Learner(Node):
             return self.tick(*paired)
         self._late.reset()
 
+    def resume(self) -> None:
+        """After a pause: act on the held state (lockstep), or wait on for its teacher."""
+        if (held := self.session.release(self.cfg.lockstep)) is not None:
+            self.tick(*held)
+        elif self._match.stamped.waiting:
+            self._late.reset()
+
     def _teacher_late(self) -> None:
         self._late.cancel()
+        if self.session.paused:  # a paused person's teacher is not late; resume re-arms this
+            return
         if (msg := self._match.give_up()) is not None:
             self.get_logger().warning(
                 f"no correction within {self.cfg.teacher_timeout}s; acting without feedback",
@@ -130,7 +139,7 @@ class Learner(Node):
 
     def tick(self, msg: TaskState, correction: Correction | None) -> None:
         self._late.cancel()
-        if self.session.paused:
+        if self.session.paused and not self.session.end_requested:
             return self.session.hold(msg, correction)
         h = None if correction is None else np.asarray(correction.h, dtype=float)
         decision = self.session.tick(np.asarray(msg.s, dtype=float), h)

@@ -46,17 +46,17 @@ class SessionServices:
         learner = self.learner
         self.answer(response, learner.session.pause(request.data))
         learner.publish_status(None)
-        if not learner.session.paused and (held := learner.session.release(learner.cfg.lockstep)):
-            learner.tick(*held)
+        if not learner.session.paused:
+            learner.resume()
         return response
 
     def _on_end_episode(self, request: Trigger.Request, response: Trigger.Response):
+        """At the next state; paused on a held state (nothing in flight), at once."""
         learner = self.learner
-        if learner.session.episode is None:
-            return self.answer(response, (False, "no episode is running"))
-        learner.session.release(learner.cfg.lockstep)  # its state belongs to the episode ended
-        self.answer(response, (True, f"episode {learner.session.number} ended by request"))
-        learner.end_episode()
+        self.answer(response, learner.session.request_end())
+        if response.success and learner.session.holding:
+            state, _ = learner.session.release(lockstep=True)
+            learner.tick(state, None)  # ends the episode at it: the end was asked for
         return response
 
     def _model_service(self, io):

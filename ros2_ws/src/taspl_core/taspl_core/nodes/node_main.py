@@ -16,7 +16,8 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -131,7 +132,9 @@ def spin_node(
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    executor = SingleThreadedExecutor()
+    # rclpy's events executor: the executor of the wait-set rebuilds per callback cost the
+    # lockstep graph 60 ms of CPU a car tick, this one 35 (docs/benchmarks.md).
+    executor = EventsExecutor()
     node = None
     try:
         try:

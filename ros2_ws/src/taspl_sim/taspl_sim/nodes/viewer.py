@@ -48,7 +48,9 @@ class Viewer:
         self._static = 0
         self._drawn = self._synced = -1.0
         self.texts: tuple[str, str] = ("", "")
-        """The overlay's text in the window now: (labels, values)."""
+        """The overlay's text for the window: (labels, values)."""
+        self.texts_shown: tuple[str, str] = ("", "")
+        """The text the window has taken (set_texts returned), from the text thread."""
         self._threads: set[threading.Thread] = set()
         self._text_due: tuple[str, str] | None = None
         self._text_ready = threading.Condition()
@@ -159,6 +161,7 @@ class Viewer:
                 window.set_texts((FONT, mujoco.mjtGridPos.mjGRID_TOPLEFT, *texts))
             else:
                 window.clear_texts()
+            self.texts_shown = texts
 
     def _open(self, window: Any) -> bool:
         return window is self.window and window.is_running()

@@ -79,9 +79,7 @@ class JoystickTeleop(Node):
         buttons = SessionBindings({a: p[f"{a}_button"] for a in actions})
         if self.mapping.enable_button in buttons.inputs.values():
             raise ValueError(f"enable_button {self.mapping.enable_button} is a session button")
-        self.edges = {"joy": ButtonEdges(buttons), "evdev": ButtonEdges(buttons)}
-        self.console = StatusConsole(sys.stdout, sys.stdout.isatty())
-        self.learner = LearnerLink(self, p["learner_node"], self.console, "joystick")
+        self.edges = ButtonEdges(buttons)  # one pad read twice (joy and evdev) presses once
         self.status = Status(self, p["status_period_s"])
         for key in ("joy_msgs", "rejected_joy", "states", "bad_states", "corrections"):
             self.status.set(key, 0)
@@ -110,10 +108,13 @@ class JoystickTeleop(Node):
             f"{p['joy_topic'] or 'no joy topic'}{', evdev' if self.evdev else ''}; "
             + "; ".join(line.strip() for line in buttons.help_lines("button"))
         )
+        # Last: nothing after it may fail, so the console it draws on is always closed.
+        self.console = StatusConsole(sys.stdout, sys.stdout.isatty())
+        self.learner = LearnerLink(self, p["learner_node"], self.console, "joystick")
 
     def _poll_evdev(self) -> None:
         self._evdev_input = self.evdev.poll(time.monotonic())
-        self._session_buttons("evdev", self._evdev_input)
+        self._session_buttons()
         self.status.set("evdev_connected", self.evdev.connected)
         self.status.set("evdev_disconnects", self.evdev.disconnects)
 
@@ -124,12 +125,16 @@ class JoystickTeleop(Node):
             self._joy = None
             return
         self._joy, self._joy_time = snapshot, time.monotonic()
-        self._session_buttons("joy", snapshot)
+        self._session_buttons()
 
-    def _session_buttons(self, source: str, snapshot: tuple[list[float], list[int]] | None) -> None:
-        if snapshot is None:
-            return self.edges[source].release_all()
-        for action in self.edges[source].pressed(snapshot[1]):
+    def _session_buttons(self) -> None:
+        """Session actions on the press of their buttons, on either input (a fresh Joy
+        message or the evdev device): a button down on both is one press."""
+        joy = self._joy if time.monotonic() - self._joy_time <= self.joy_timeout_s else None
+        sources = [src[1] for src in (joy, self._evdev_input) if src is not None]
+        width = max((len(b) for b in sources), default=0)
+        down = [int(any(b[i] for b in sources if i < len(b))) for i in range(width)]
+        for action in self.edges.pressed(down):
             self.learner.act(action)
 
     def _readable(self, snapshot: tuple[list[float], list[int]], what: str) -> bool:
@@ -156,13 +161,13 @@ class JoystickTeleop(Node):
             if self._evdev_input is not None and self._readable(self._evdev_input, "evdev state")
             else None
         )
+        self.learner.observe(state)
         h = combine(*(self.mapping.correction(*src, dims=dims) for src in (joy, evdev) if src))
         self.status.set("enabled", h is not None)
         if h is not None and any(h):
             self._pub.publish(correction(h, state.header.stamp, state.header.frame_id, "joystick"))
             self.learner.sent(h)
             self.status.count("corrections")
-        self.learner.names = [state.names[i] for i in state.observed if i < len(state.names)]
 
     def close(self) -> None:
         """Release the input device (spin_node calls this on the way out)."""

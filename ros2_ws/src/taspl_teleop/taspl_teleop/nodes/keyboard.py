@@ -38,7 +38,7 @@ from taspl_teleop.nodes.common import (
     wall_timer,
 )
 from taspl_teleop.nodes.learner_link import LearnerLink
-from taspl_teleop.session_actions import SessionBindings
+from taspl_teleop.session_actions import KeyPresses, SessionBindings
 from taspl_teleop.terminal import RawTerminal
 
 PARAMETERS = {
@@ -54,6 +54,7 @@ PARAMETERS = {
     "end_episode_key": "the key that ends the episode now ('' for none)",
     "save_key": "the key that saves the models ('' for none)",
     "watch_key": "the key that switches to execute to watch the policy, and back ('' for none)",
+    "session_key_debounce_s": "bytes of one session key closer than this are one press",
     "learner_node": "the learner node whose status is shown and whose services the keys call",
 }
 QUIT_KEYS = ("ctrl-d",)
@@ -71,6 +72,7 @@ class KeyboardTeleop(Node):
         self.session_keys = SessionBindings(keys)
         if clash := [k for k in self.session_keys.inputs.values() if self.keymap.action(k)]:
             raise ValueError(f"session keys {clash} are also correction keys")
+        self.session_presses = KeyPresses(p["session_key_debounce_s"])
         self.console = console
         self.held = HeldKeys(p["repeat_interval_s"], p["release_s"], p["tap_timeout_s"])
         self.terminal = terminal
@@ -131,7 +133,8 @@ class KeyboardTeleop(Node):
             self._print_help()
             return
         if (session_action := self.session_keys.action(key)) is not None:
-            self.learner.act(session_action)
+            if self.session_presses.fresh(key, now):
+                self.learner.act(session_action)
             return
         action = self.keymap.action(key)
         if action is None:
@@ -154,10 +157,10 @@ class KeyboardTeleop(Node):
                 throttle_duration_sec=2.0,
             )
             return
-        names = [state.names[i] if i < len(state.names) else f"dim {i}" for i in state.observed]
-        if names != self._dim_names:
+        self.learner.observe(state)
+        if (names := self.learner.names) != self._dim_names:
             units = [state.units[i] if i < len(state.units) else "" for i in state.observed]
-            self._dim_names = self.learner.names = names
+            self._dim_names = names
             self._dim_labels = [f"{n} [{u}]" if u else n for n, u in zip(names, units, strict=True)]
             self._print_help()
         h = self.held.tick(dims, time.monotonic())

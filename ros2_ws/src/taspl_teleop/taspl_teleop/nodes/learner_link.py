@@ -56,6 +56,12 @@ class LearnerLink:
         self.status = msg
         self.console.show(status=status_text(msg), key=(msg.episode, msg.mode, msg.paused))
 
+    def observe(self, state: Any) -> None:
+        """Name the echo's dims after a TaskState's observed dims."""
+        self.names = [
+            state.names[i] if i < len(state.names) else f"dim {i}" for i in state.observed
+        ]
+
     def sent(self, h: list[int]) -> None:
         """The teacher has just sent correction `h`."""
         self.console.show(event=correction_text(h, self.names))
