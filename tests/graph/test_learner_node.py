@@ -45,6 +45,13 @@ def call(graph, srv_type, name: str, request, timeout: float = 20.0):
     return future.result()
 
 
+def matched(graph, states, corrections) -> None:
+    """The learner reads the test's states and corrections and publishes its steps."""
+    graph.wait_for_subscribers(states)
+    graph.wait_for_subscribers(corrections)
+    graph.wait_until(lambda: graph.node.count_publishers("/taspl/step") > 0, 20, "step pub")
+
+
 def _learner(graph, *overrides: str):
     """A car learner from its installed parameter files, with `-p` `overrides`."""
     files = ("--params-file", str(CONFIG / "learner.yaml"))
@@ -77,9 +84,7 @@ def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_pat
         graph.subscription(Correction, "/taspl/correction_applied") as applied,
         graph.subscription(LearnerStatus, "/taspl/status") as status,
     ):
-        graph.wait_for_subscribers(states)
-        graph.wait_for_subscribers(corrections)
-        graph.wait_until(lambda: graph.node.count_publishers("/taspl/step") > 0, 20, "step pub")
+        matched(graph, states, corrections)
         states.publish(state(10))
         time.sleep(0.4)
         assert steps == [], "acted before the teacher answered"
@@ -117,9 +122,7 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         graph.subscription(StepCommand, "/taspl/step") as steps,
         graph.subscription(LearnerStatus, "/taspl/status") as status,
     ):
-        graph.wait_for_subscribers(states)
-        graph.wait_for_subscribers(corrections)
-        graph.wait_until(lambda: graph.node.count_publishers("/taspl/step") > 0, 20, "step pub")
+        matched(graph, states, corrections)
         states.publish(state(30))
         corrections.publish(correction(30, [1, 0]))
         graph.wait_until(lambda: len(steps) == 1, 10, "the step of tick 30")

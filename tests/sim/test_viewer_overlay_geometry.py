@@ -5,6 +5,7 @@ no offscreen OpenGL loads). The viewer window itself: tests/graph/test_viewer_ov
 from __future__ import annotations
 
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -119,8 +120,10 @@ def test_an_offscreen_frame_shows_the_marker_where_o_des_is() -> None:
     s = w.reset(np.random.default_rng(0))
     try:
         renderer = mujoco.Renderer(w.model, 240, 320)
-    except Exception as exc:  # no offscreen OpenGL here (MUJOCO_GL)
-        pytest.skip(f"no offscreen renderer: {exc}")
+    except Exception as exc:  # no offscreen OpenGL here (MUJOCO_GL); CI has Mesa: a failure
+        if os.environ.get("CI"):
+            raise
+        pytest.skip(f"no offscreen OpenGL ({exc}): apt-get install libgl1-mesa-dri, or MUJOCO_GL")
     view = vo.view(w.task, w.data)
     cam = mujoco.MjvCamera()
     cam.lookat[:], cam.distance = view.lookat, view.distance

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import io
 import os
 import pty
 import select
+import struct
+import termios
 import types
+from collections.abc import Callable, Iterator
+from typing import TextIO
 
 import pytest
 
@@ -43,17 +49,31 @@ def drain(master: int) -> str:
     return b"".join(chunks).decode()
 
 
-def test_in_a_terminal_the_status_line_is_drawn_on_the_bottom_row_outside_the_scroll() -> None:
+@contextlib.contextmanager
+def terminal(rows: int, cols: int) -> Iterator[tuple[TextIO, int, Callable[[int, int], None]]]:
+    """A pseudo-terminal of rows x cols: (what the console writes to, the master side to read
+    what reached the screen, resize(rows, cols))."""
     master, slave = pty.openpty()
-    with os.fdopen(slave, "w", closefd=True) as out:
-        os.system(f"stty rows 30 cols 60 < {os.ttyname(slave)}")
+
+    def resize(rows: int, cols: int) -> None:
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
+
+    resize(rows, cols)
+    try:
+        with os.fdopen(slave, "w", closefd=True) as out:
+            yield out, master, resize
+    finally:
+        os.close(master)
+
+
+def test_in_a_terminal_the_status_line_is_drawn_on_the_bottom_row_outside_the_scroll() -> None:
+    with terminal(30, 60) as (out, master, _):
         console = StatusConsole(out, terminal=True)
         console.show(status="episode 0  teach  step 1")
         console.show(event="x: more")
         console.print("a help line")
         console.close()
         written = drain(master)
-    os.close(master)
     assert "\x1b[1;29r" in written  # rows 1..29 scroll, row 30 is the status line's
     drawn = [part for part in written.split("\x1b7") if part.startswith("\x1b[30;1H")]
     assert "episode 0  teach  step 1  | x: more" in drawn[-2]  # redrawn after the help line
@@ -63,12 +83,9 @@ def test_in_a_terminal_the_status_line_is_drawn_on_the_bottom_row_outside_the_sc
 
 
 def test_a_long_status_line_is_cut_to_the_terminal_width() -> None:
-    master, slave = pty.openpty()
-    with os.fdopen(slave, "w", closefd=True) as out:
-        os.system(f"stty rows 10 cols 20 < {os.ttyname(slave)}")
+    with terminal(10, 20) as (out, master, _):
         StatusConsole(out, terminal=True).show(status="x" * 50)
         written = drain(master)
-    os.close(master)
     assert "x" * 19 in written and "x" * 20 not in written
 
 
@@ -127,21 +144,18 @@ def test_a_held_session_key_is_one_press() -> None:
 
 
 def test_a_resized_terminal_gets_its_scroll_region_again_and_the_old_row_cleared() -> None:
-    master, slave = pty.openpty()
-    with os.fdopen(slave, "w", closefd=True) as out:
-        os.system(f"stty rows 30 cols 60 < {os.ttyname(slave)}")
+    with terminal(30, 60) as (out, master, resize):
         console = StatusConsole(out, terminal=True)
         console.show(status="episode 0")
         drain(master)
-        os.system(f"stty rows 40 cols 60 < {os.ttyname(slave)}")  # taller: row 30 is mid-screen
+        resize(40, 60)  # taller: row 30 is mid-screen
         console.show(status="episode 1")
         written = drain(master)
-        os.system(f"stty rows 40 cols 100 < {os.ttyname(slave)}")  # wider only: again
+        resize(40, 100)  # wider only: again
         console.show(status="episode 2")
         wider = drain(master)
         console.close()
         console.close()  # twice is fine
-    os.close(master)
     assert "\x1b[30;1H\x1b[2K" in written and "\x1b[1;39r" in written
     assert "\x1b[40;1H" in written and "episode 1" in written
     assert "\x1b[1;39r" in wider and "episode 2" in wider
