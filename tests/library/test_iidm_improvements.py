@@ -3,6 +3,7 @@ the look-ahead, the ensemble f and its uncertainty penalty, and n(s, o_des) (`st
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -87,7 +88,7 @@ def test_ensemble_disagreement_rises_off_the_data() -> None:
     trainer = Trainer(fdm, 0.005)
     for _ in range(600):
         batches = []
-        for _ in fdm.members:
+        for _ in range(fdm.num_members):
             s = np.column_stack([rng.uniform(-1, 1, 64), rng.choice(VELOCITIES, 64)])
             a = rng.integers(3, size=64)
             batches.append((s, a, delayed_true(s, a)))
@@ -115,10 +116,62 @@ def test_an_ensemble_checkpoint_reads_back_as_the_same_ensemble(tmp_path) -> Non
     np.testing.assert_array_equal(back.predict_all(s), fdm.predict_all(s))
 
 
+def _members(seed: int = 0) -> list[ForwardModel]:
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return [ForwardModel(2, 3, (32, 32), (1.0, 1.0), (0.5, 1.0)) for _ in range(5)]
+
+
+def test_each_member_of_the_stacked_ensemble_learns_bit_for_bit_as_a_model_of_its_own() -> None:
+    # The ensemble trains its members in one batched pass; the figures measured when they
+    # were K separate models must stay what the code gives.
+    alone = _members()
+    fdm = FdmEnsemble(copy.deepcopy(alone))
+    trainer = Trainer(fdm, 0.005)
+    # the reference: K models of their own, one loss over their stacked predictions (the
+    # ensemble as it was before its weights were stacked)
+    opt = torch.optim.Adam([p for m in alone for p in m.parameters()], lr=0.005, foreach=False)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        s = rng.uniform(-1, 1, (5, 16, 2))
+        a = rng.integers(3, size=(5, 16))
+        s2 = np.stack([delayed_true(s[k], a[k]) for k in range(5)])
+        trainer.step(fdm_loss(fdm, s, a, s2))
+        s_t, a_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(a)
+        pred = torch.stack([m(s_t[k], a_t[k]) for k, m in enumerate(alone)])
+        target = torch.as_tensor(s2, dtype=torch.float32)
+        opt.zero_grad()
+        (((pred - target) / fdm.delta_scale) ** 2).mean().backward()
+        opt.step()
+    state = np.array([0.3, -1.0])
+    together = fdm.predict_all(state)
+    for k, m in enumerate(alone):
+        np.testing.assert_array_equal(together[k], m.predict_all(state))
+    # the look-ahead's per-member states, too
+    ahead = fdm.predict_all(together)
+    np.testing.assert_array_equal(ahead[2], alone[2].predict_all(together[2]))
+
+
+def test_an_ensemble_saved_as_separate_members_still_loads(tmp_path) -> None:
+    members = _members(seed=3)
+    old_layout = {"state_scale": torch.ones(2), "delta_scale": torch.tensor([0.5, 1.0])}
+    for k, m in enumerate(members):
+        old_layout |= {f"members.{k}.{key}": value for key, value in m.state_dict().items()}
+    fdm = _ensemble()
+    checkpoints.save(tmp_path / "dynamics.pt", fdm, "delayed", DELAYED.state_names)
+    blob = torch.load(tmp_path / "dynamics.pt", weights_only=True)
+    torch.save(blob | {"state_dict": old_layout}, tmp_path / "dynamics.pt")
+    back, _ = checkpoints.load(tmp_path / "dynamics.pt", "fdm", "delayed", state_dim=2)
+    s = np.array([0.3, -1.0])
+    np.testing.assert_array_equal(
+        back.predict_all(s), np.stack([m.predict_all(s) for m in members])
+    )
+
+
 def test_the_agent_builds_f_and_the_iidm_from_its_settings() -> None:
     cfg = AgentConfig(fdm_ensemble=3, uncertainty_penalty=0.5, iidm_horizon=2)
     agent = PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0), cfg, seed=0)
-    assert isinstance(agent.fdm, FdmEnsemble) and len(agent.fdm.members) == 3
+    assert isinstance(agent.fdm, FdmEnsemble) and agent.fdm.num_members == 3
     assert agent.iidm.horizon == 2 and agent.iidm.uncertainty == 0.5
     bonus = PilotingAgent.create(
         DELAYED, (1.0, 1.0), (1.0, 1.0), dataclasses.replace(cfg, disagreement_bonus=2.0)

@@ -29,7 +29,7 @@ def _meta(model: Model) -> dict:
     if isinstance(model, TaskPolicy):
         return {"kind": "policy", "obs_dim": model.obs_dim, "hidden": list(model.hidden)}
     if isinstance(model, ForwardModel | FdmEnsemble):
-        members = len(model.members) if isinstance(model, FdmEnsemble) else 1
+        members = model.num_members if isinstance(model, FdmEnsemble) else 1
         return {
             "kind": "fdm",
             "state_dim": model.state_dim,

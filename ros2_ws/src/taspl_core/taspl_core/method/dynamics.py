@@ -118,7 +118,7 @@ class Dynamics:
 
     def fit(self, updates: int) -> float:
         """`updates` gradient steps of f on batches of E (an ensemble: a batch per member)."""
-        members = len(self.fdm.members) if isinstance(self.fdm, FdmEnsemble) else 0
+        members = self.fdm.num_members if isinstance(self.fdm, FdmEnsemble) else 0
         for _ in range(updates):
             if members:
                 batches = [self.buffer.sample(self.cfg.fdm.batch, self.rng) for _ in range(members)]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -33,17 +34,51 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
 
 
 class NumpyMLP:
-    """A float32 NumPy view of an `mlp`; stays current as the optimiser updates it in place."""
+    """A float32 NumPy view of an MLP's weights, given in torch's (out, in) layout, or stacked
+    (K, out, in) for K networks evaluated together; stays current as the optimiser updates
+    them in place."""
 
-    def __init__(self, net: nn.Sequential):
+    def __init__(self, weights: Sequence[torch.Tensor], biases: Sequence[torch.Tensor]):
+        self.stacked = weights[0].dim() == 3
+        self.weights = [np.swapaxes(w.detach().numpy(), -1, -2) for w in weights]
+        self.biases = [
+            b.detach().numpy()[:, None] if self.stacked else b.detach().numpy() for b in biases
+        ]
+
+    @classmethod
+    def of(cls, net: nn.Sequential) -> NumpyMLP:
         linears = [m for m in net if isinstance(m, nn.Linear)]
-        self.weights = [m.weight.detach().numpy().T for m in linears]
-        self.biases = [m.bias.detach().numpy() for m in linears]
+        return cls([m.weight for m in linears], [m.bias for m in linears])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
             x = np.tanh(x @ w + b)
         return x @ self.weights[-1] + self.biases[-1]
+
+
+class NumpyFdm:
+    """f's NumPy forward pass, s' = s + delta_scale * net([s / state_scale, enc]), over the
+    live weights of one forward model (or, stacked, of an ensemble's members at once)."""
+
+    def __init__(
+        self, mlp: NumpyMLP, state_dim: int, state_scale: torch.Tensor, delta_scale: torch.Tensor
+    ):
+        self.mlp, self.state_dim = mlp, state_dim
+        self.scale, self.delta = state_scale.numpy(), delta_scale.numpy()
+
+    def candidates(self, s: np.ndarray, enc: np.ndarray) -> np.ndarray:
+        """Next states of `s` (one state, or one per row of `enc`; stacked: one such per
+        member) under each encoded action, (K,) num_rows x state_dim."""
+        weights, biases, d = self.mlp.weights, self.mlp.biases, self.state_dim
+        w0 = weights[0]
+        s32 = np.asarray(s, dtype=np.float32) / self.scale
+        x = s32 @ w0[..., :d, :]
+        if self.mlp.stacked and s32.ndim == 1:  # one state for every member
+            x = x[:, None]
+        x = np.tanh(x + enc @ w0[..., d:, :] + biases[0])
+        for w, b in zip(weights[1:-1], biases[1:-1], strict=True):
+            x = np.tanh(x @ w + b)
+        return s + self.delta * (x @ weights[-1] + biases[-1])
 
 
 class _NumpyMirrored(nn.Module, abc.ABC):
@@ -86,7 +121,7 @@ class TaskPolicy(_NumpyMirrored):
         self._bind_numpy()
 
     def _bind_numpy(self) -> None:
-        self._np = NumpyMLP(self.net)
+        self._np = NumpyMLP.of(self.net)
         self._scale_np = self.obs_scale.numpy()
         self._e_np = self.e_o.numpy()
 
@@ -130,9 +165,9 @@ class ForwardModel(_NumpyMirrored):
         self._bind_numpy()
 
     def _bind_numpy(self) -> None:
-        self._np = NumpyMLP(self.net)
-        self._scale_np = self.state_scale.numpy()
-        self._delta_np = self.delta_scale.numpy()
+        self._np = NumpyFdm(
+            NumpyMLP.of(self.net), self.state_dim, self.state_scale, self.delta_scale
+        )
 
     def encode(self, a: torch.Tensor) -> torch.Tensor:
         if self.num_actions:
@@ -145,58 +180,107 @@ class ForwardModel(_NumpyMirrored):
 
     def predict_candidates(self, s: np.ndarray, enc: np.ndarray) -> np.ndarray:
         """Next states of one state `s` under each encoded candidate action (rows of `enc`)."""
-        w0, b0 = self._np.weights[0], self._np.biases[0]
-        s32 = np.asarray(s, dtype=np.float32) / self._scale_np
-        x = np.tanh(s32 @ w0[: self.state_dim] + enc @ w0[self.state_dim :] + b0)
-        for w, b in zip(self._np.weights[1:-1], self._np.biases[1:-1], strict=True):
-            x = np.tanh(x @ w + b)
-        return s + self._delta_np * (x @ self._np.weights[-1] + self._np.biases[-1])
+        return self._np.candidates(s, enc)
 
     def predict_all(self, s: np.ndarray) -> np.ndarray:
         """(num_actions, state_dim): the next state under every discrete action."""
-        return self.predict_candidates(s, self._eye)
+        return self._np.candidates(s, self._eye)
 
 
 class FdmEnsemble(_NumpyMirrored):
     """K forward models of one shape, trained on batches of their own: where they agree f
     knows the outcome, where they spread (off the data) it does not.
 
-    `forward(s, a)` and `predict_all(s)` return one prediction per member, stacked first;
-    given states stacked per member, (K, ..., state_dim), member k predicts from s[k] (how
-    the IIDM's look-ahead follows each member's own path).
+    The members' weights are stacked, (K, out, in) a layer, so one batched pass of torch
+    trains all K (a fifth of the time of K passes; each member's arithmetic is as its own
+    `ForwardModel`'s). `forward(s, a)` and `predict_all(s)` return one prediction per
+    member, stacked first; given states stacked per member, (K, ..., state_dim), member k
+    predicts from s[k] (how the IIDM's look-ahead follows each member's own path).
     """
 
     def __init__(self, members: Sequence[ForwardModel]):
+        """Stack `members`' weights (copies); they are drawn as K separate models, so an
+        ensemble starts as its members would on their own."""
         super().__init__()
         if len(members) < 2:
             raise ValueError("an ensemble has at least two members")
         first = members[0]
         self.state_dim, self.num_actions = first.state_dim, first.num_actions
         self.action_dim, self.hidden = first.action_dim, first.hidden
-        self.members = nn.ModuleList(members)
+        self.num_members = len(members)
+        layers = [[m for m in member.net if isinstance(m, nn.Linear)] for member in members]
+        self.weights = nn.ParameterList(
+            torch.stack([linears[i].weight.detach() for linears in layers])
+            for i in range(len(layers[0]))
+        )
+        self.biases = nn.ParameterList(
+            torch.stack([linears[i].bias.detach() for linears in layers])
+            for i in range(len(layers[0]))
+        )
         self.register_buffer("state_scale", first.state_scale.clone())
         self.register_buffer("delta_scale", first.delta_scale.clone())
+        self._eye = first._eye
+        self.register_load_state_dict_pre_hook(_stack_member_keys)
         self._bind_numpy()
 
     def _bind_numpy(self) -> None:
-        for m in self.members:
-            m._bind_numpy()
+        mlp = NumpyMLP(list(self.weights), list(self.biases))
+        self._np = NumpyFdm(mlp, self.state_dim, self.state_scale, self.delta_scale)
 
     def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        per_member = s.dim() == 3
-        return torch.stack(
-            [
-                m(s[k] if per_member else s, a[k] if per_member else a)
-                for k, m in enumerate(self.members)
-            ]
+        enc = (
+            nn.functional.one_hot(a.long(), self.num_actions).float()
+            if self.num_actions
+            else a.float().reshape(*s.shape[:-1], self.action_dim)
         )
+        x = torch.cat([s / self.state_scale, enc], dim=-1)
+        if s.dim() == 2:  # one batch for every member
+            x = x.expand(self.num_members, *x.shape)
+        for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+            x = torch.tanh(_StackedLinear.apply(x, w, b))
+        return s + self.delta_scale * _StackedLinear.apply(x, self.weights[-1], self.biases[-1])
 
     def predict_all(self, s: np.ndarray) -> np.ndarray:
         """(K, num_actions, state_dim): each member's next state under every action."""
-        s = np.asarray(s)
-        if s.ndim == 3:
-            return np.stack([m.predict_all(s[k]) for k, m in enumerate(self.members)])
-        return np.stack([m.predict_all(s) for m in self.members])
+        return self._np.candidates(s, self._eye)
+
+
+class _StackedLinear(torch.autograd.Function):
+    """y[k] = x[k] @ w[k].T + b[k], K layers in one batched product. The backward takes each
+    gradient in nn.Linear's order (dW = g.T @ x, dx = g @ W), so every member learns bit for
+    bit as a `ForwardModel` of its own would (bmm's own backward sums dW the other way)."""
+
+    @staticmethod
+    def forward(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+
+    @staticmethod
+    def setup_context(ctx: Any, inputs: tuple[torch.Tensor, ...], output: torch.Tensor) -> None:
+        x, w, _ = inputs
+        ctx.save_for_backward(x, w)
+
+    @staticmethod
+    def backward(ctx: Any, g: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, w = ctx.saved_tensors
+        dx = torch.bmm(g, w) if ctx.needs_input_grad[0] else None
+        return dx, torch.bmm(g.transpose(1, 2), x), g.sum(1)
+
+
+def _stack_member_keys(module: FdmEnsemble, state: dict, prefix: str, *_: object) -> None:
+    """Read an ensemble saved as K member models (`members.k.net.j.weight`, the layout of
+    checkpoints before the weights were stacked) into the stacked layout."""
+    old = f"{prefix}members.0.net.0.weight"
+    if old not in state:
+        return
+    for i in range(len(module.weights)):
+        for kind, target in (("weight", "weights"), ("bias", "biases")):
+            keys = [f"{prefix}members.{k}.net.{2 * i}.{kind}" for k in range(module.num_members)]
+            if not all(key in state for key in keys):
+                return  # load_state_dict reports what is missing
+            state[f"{prefix}{target}.{i}"] = torch.stack([state.pop(key) for key in keys])
+    for k in range(module.num_members):  # each member's copy of the ensemble's scales
+        for name in ("state_scale", "delta_scale"):
+            state.pop(f"{prefix}members.{k}.{name}", None)
 
 
 FDM = ForwardModel | FdmEnsemble
@@ -218,7 +302,7 @@ class StateActionPolicy(_NumpyMirrored):
         self._bind_numpy()
 
     def _bind_numpy(self) -> None:
-        self._np = NumpyMLP(self.net)
+        self._np = NumpyMLP.of(self.net)
         self._scale_np = self.state_scale.numpy()
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:

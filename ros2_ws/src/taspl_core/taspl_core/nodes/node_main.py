@@ -22,11 +22,23 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
+from threadpoolctl import threadpool_limits
 
 from taspl_core.graph.node_params import node_parameters
 from taspl_core.method.settings import flat_settings
 
 DRAIN_SECONDS = 0.3
+
+
+def single_threaded_math() -> None:
+    """One thread for this process's BLAS and OpenMP pools (NumPy's OpenBLAS, torch's
+    intra-op threads). A node's matrices are small: a second thread costs more to wake than
+    it saves, and its spin-wait takes a core from the graph's other processes (the puck's
+    lockstep run on 2 cores: 47.1 s with two threads a pool, 33.7 s with one). torch is set
+    only where it is loaded, so nodes without it do not pay its import."""
+    threadpool_limits(limits=1)
+    if (torch := sys.modules.get("torch")) is not None:
+        torch.set_num_threads(1)
 
 
 def declare_yaml_parameters(
@@ -132,6 +144,7 @@ def spin_node(
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
+    single_threaded_math()
     # rclpy's events executor: the executor of the wait-set rebuilds per callback cost the
     # lockstep graph 60 ms of CPU a car tick, this one 35 (docs/benchmarks.md).
     executor = EventsExecutor()

@@ -18,6 +18,7 @@ from pathlib import Path
 from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.nodes.bag_info import project_typestore
+from taspl_core.nodes.node_main import single_threaded_math
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fdm-updates", type=int, default=5000, help="batch updates of f")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-
+    single_threaded_math()
     try:
         agent, _ = learner_agent(args.task, args.variant, args.seed)
         check_topics(args.bags, args.which)

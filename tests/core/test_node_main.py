@@ -1,0 +1,38 @@
+"""What every node's main (`node_main.spin_node`) sets up before its node runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+# A node that cannot start (ValueError) still passes through spin_node's set-up; the child
+# then reports its thread pools as threadpoolctl and torch see them.
+CHILD = """
+import json, sys
+import torch
+from threadpoolctl import threadpool_info
+torch.set_num_threads(2)
+from taspl_core.nodes.node_main import spin_node
+
+def broken():
+    raise ValueError("no such task")
+
+code = spin_node(broken, "probe", "probe: a node that cannot start", ["probe"])
+pools = {d["internal_api"]: d["num_threads"] for d in threadpool_info()}
+print(json.dumps({"code": code, "torch": torch.get_num_threads(), "pools": pools}))
+"""
+
+
+def test_every_node_runs_its_blas_openmp_and_torch_pools_on_one_thread() -> None:
+    # Measured: a second spin-waiting thread a pool takes a core from the lockstep graph.
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}  # it limits itself
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report["code"] == 1 and "no such task" in out.stderr
+    assert report["torch"] == 1
+    assert report["pools"] and set(report["pools"].values()) == {1}, report
