@@ -98,23 +98,36 @@ def from_flat(cfg: T, params: Mapping[str, Any], prefix: str = "") -> T:
         if is_dataclass(current):
             changes[f.name] = from_flat(current, params, name + "_")
         elif name in params:
-            changes[f.name] = _as_type_of(current, params[name], name)
+            changes[f.name] = as_type_of(current, params[name], name)
     return replace(cfg, **changes)
 
 
-def _as_type_of(current: Any, value: Any, name: str) -> Any:
-    """`value` as the type of the default (a YAML 5 for a float, [64.0] for int layers)."""
-    if isinstance(current, tuple):
-        kind = type(current[0]) if current else float
-        values = value if isinstance(value, list | tuple) else [value]  # `64` for (64,)
-        return tuple(_as_type_of(kind(), v, name) for v in values)
+def as_type_of(current: Any, value: Any, name: str) -> Any:
+    """`value` as the type of the default `current` (a YAML 5 for a float, [64.0] for int
+    layers, `64` for (64,)); a ValueError in one line names the setting otherwise."""
+    if isinstance(current, tuple | list):
+        if not current:  # no element to take the type from
+            return value
+        kind = type(current[0])
+        values = value if isinstance(value, list | tuple) else [value]
+        return type(current)(as_type_of(kind(), v, name) for v in values)
     if isinstance(current, bool):
         if not isinstance(value, bool):
             raise ValueError(f"{name} is true or false, not {value!r}")
         return value
+    if isinstance(current, int | float) and (isinstance(value, bool) or not _is_number(value)):
+        raise ValueError(f"{name} is a number, not {value!r}")
     if isinstance(current, int) and float(value) != int(value):
         raise ValueError(f"{name} is a whole number, not {value!r}")
     return type(current)(value)
+
+
+def _is_number(value: Any) -> bool:
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def setting_names(*defaults: object) -> set[str]:

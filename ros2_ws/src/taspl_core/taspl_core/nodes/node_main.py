@@ -25,7 +25,7 @@ from rclpy.utilities import remove_ros_args
 from threadpoolctl import threadpool_limits
 
 from taspl_core.graph.node_params import node_parameters
-from taspl_core.method.settings import flat_settings
+from taspl_core.method.settings import as_type_of, flat_settings
 
 DRAIN_SECONDS = 0.3
 
@@ -50,10 +50,13 @@ def declare_yaml_parameters(
     missing = sorted(set(descriptions) - set(defaults))
     if missing:
         raise KeyError(f"config/{name}.yaml of {package} lacks defaults for {missing}")
-    return {
-        key: node.declare_parameter(key, defaults[key], ParameterDescriptor(description=why)).value
-        for key, why in descriptions.items()
-    }
+    values = {}
+    for key, why in descriptions.items():
+        # Typed by the YAML default, not by rclpy: `--set sim.mocap_rate_hz=25` is 25.0.
+        descriptor = ParameterDescriptor(description=why, dynamic_typing=True)
+        value = node.declare_parameter(key, defaults[key], descriptor).value
+        values[key] = as_type_of(defaults[key], value, key)
+    return values
 
 
 def declare_settings(node: Node, *defaults: object) -> dict[str, Any]:
