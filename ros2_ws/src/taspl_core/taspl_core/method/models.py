@@ -192,7 +192,7 @@ class FdmEnsemble(_NumpyMirrored):
     knows the outcome, where they spread (off the data) it does not.
 
     The members' weights are stacked, (K, out, in) a layer, so one batched pass of torch
-    trains all K (a fifth of the time of K passes; each member's arithmetic is as its own
+    trains all K (a quarter of the time of K passes; each member's arithmetic is as its own
     `ForwardModel`'s). `forward(s, a)` and `predict_all(s)` return one prediction per
     member, stacked first; given states stacked per member, (K, ..., state_dim), member k
     predicts from s[k] (how the IIDM's look-ahead follows each member's own path).
