@@ -193,7 +193,7 @@ def test_a_stray_publisher_in_a_live_graph_moves_no_joint(graph, tmp_path) -> No
     log = bringup.log()
     assert "holding: /forward_position_controller/commands has publishers this node" in log
     assert "holding: /taspl/step has publishers this node does not trust" in log
-    assert bringup.stop() == 0, log[-4000:]
+    assert bringup.stop() == 0, bringup.log()[-4000:]  # the log after the stop: who lingered
 
 
 def test_after_a_stalled_simulator_resumes_commands_come_at_the_control_rate(

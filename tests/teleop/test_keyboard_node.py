@@ -99,8 +99,10 @@ def test_terminal_left_as_found_on_every_exit(graph, how: str) -> None:
             assert proc.popen.wait(20) == 1
             assert "Traceback" not in proc.wait_for_log("1 'more' key sets but 3 'less' key sets")
         elif how == "crash":
-            # A parameter of the wrong type is a crash (rclpy raises), after the terminal went raw.
-            proc = PtyProcess(graph, ["keyboard", *FAST_STATUS, "-p", "more_keys:=5"], "keyboard")
+            # rclpy's own use_sim_time of the wrong type is a crash (rclpy raises as the node is
+            # made), after the terminal went raw.
+            cmd = ["keyboard", *FAST_STATUS, "-p", "use_sim_time:=5"]
+            proc = PtyProcess(graph, cmd, "keyboard")
             assert proc.popen.wait(20) not in (0, None)
             proc.wait_for_log("Traceback")
         else:
