@@ -36,3 +36,35 @@ def test_every_node_runs_its_blas_openmp_and_torch_pools_on_one_thread() -> None
     assert report["code"] == 1 and "no such task" in out.stderr
     assert report["torch"] == 1
     assert report["pools"] and set(report["pools"].values()) == {1}, report
+
+
+HUNG_TEARDOWN = """
+import time
+from rclpy.node import Node
+from taspl_core.nodes import node_main
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__("stuck")
+
+    def close(self):
+        print("closed", flush=True)
+
+    def destroy_node(self):
+        time.sleep(60)  # as rclpy's teardown was seen to hang
+
+node_main.TEARDOWN_S = 1.0
+node_main.spin_node(Stuck, "stuck", "stuck: a node whose teardown hangs", ["stuck"],
+                    done=lambda node: True)
+"""
+
+
+def test_a_node_whose_rclpy_teardown_hangs_still_exits_saying_where() -> None:
+    # Its close() (bags, models) has run; a hang after it must not leave an orphan.
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"} | {"ROS_DOMAIN_ID": "91"}
+    out = subprocess.run(
+        [sys.executable, "-c", HUNG_TEARDOWN], capture_output=True, text=True, env=env, timeout=30
+    )
+    assert out.returncode == 1, (out.stdout, out.stderr)
+    assert "closed" in out.stdout
+    assert "Timeout" in out.stderr and "destroy_node" in out.stderr, out.stderr

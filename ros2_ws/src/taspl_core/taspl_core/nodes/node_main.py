@@ -7,6 +7,7 @@ bag, save models, restore a terminal) before it exits.
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import time
@@ -28,6 +29,11 @@ from taspl_core.graph.node_params import node_parameters
 from taspl_core.method.settings import as_type_of, flat_settings
 
 DRAIN_SECONDS = 0.3
+TEARDOWN_S = 5.0
+"""rclpy's teardown after the node's close() may take this long. Past it, the threads' stacks
+go to stderr and the process exits 1 (faulthandler's watchdog needs no GIL): rclpy 7.1.6's
+EventsExecutor.shutdown was seen once spinning in a QoS event handler's exit at 95 % of a
+core after stray publishers, an orphan for as long as nobody killed it."""
 
 
 def single_threaded_math() -> None:
@@ -171,8 +177,11 @@ def spin_node(
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
+        if node is not None:
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
     return 0
