@@ -11,9 +11,11 @@ import sys
 # then reports its thread pools as threadpoolctl and torch see them.
 CHILD = """
 import json, sys
+import os
 import torch
-from threadpoolctl import threadpool_info
+from threadpoolctl import threadpool_info, threadpool_limits
 torch.set_num_threads(2)
+threadpool_limits(limits=2)  # two threads a pool, whatever this machine's cores
 from taspl_core.nodes.node_main import spin_node
 
 def broken():
@@ -21,7 +23,8 @@ def broken():
 
 code = spin_node(broken, "probe", "probe: a node that cannot start", ["probe"])
 pools = {d["internal_api"]: d["num_threads"] for d in threadpool_info()}
-print(json.dumps({"code": code, "torch": torch.get_num_threads(), "pools": pools}))
+env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+print(json.dumps({"code": code, "torch": torch.get_num_threads(), "pools": pools, "env": env}))
 """
 
 
@@ -36,6 +39,8 @@ def test_every_node_runs_its_blas_openmp_and_torch_pools_on_one_thread() -> None
     assert report["code"] == 1 and "no such task" in out.stderr
     assert report["torch"] == 1
     assert report["pools"] and set(report["pools"].values()) == {1}, report
+    # and the pools a node loads later read one thread from the environment as they load
+    assert report["env"] == {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
 HUNG_TEARDOWN = """

@@ -14,6 +14,7 @@ from taspl_core.method.learner_session import LearnerSettings, agent_from_parame
 from taspl_core.method.settings import (
     AgentConfig,
     NetConfig,
+    as_type_of,
     flat_settings,
     from_flat,
     setting_names,
@@ -164,3 +165,27 @@ def test_nodes_are_thin_every_node_file_under_250_lines_the_learner_under_200() 
     lines = {p.relative_to(PACKAGE.parents[1]): len(p.read_text().splitlines()) for p in nodes}
     assert all(n < 250 for n in lines.values()), {str(p): n for p, n in lines.items() if n >= 250}
     assert lines[Path("taspl_core/taspl_core/nodes/learner.py")] < 200
+
+
+@pytest.mark.parametrize(
+    ("default", "value", "says"),
+    [
+        ([""], None, "has no value"),  # rclpy reads `name:=[]` as no value
+        (0, float("inf"), "whole number"),
+        (0, 2.5, "whole number"),
+        (0.0, "fast", "is a number"),
+        (0.0, [1.0], "is one value"),
+        (True, 1, "true or false"),
+    ],
+)
+def test_a_parameter_of_the_wrong_type_is_one_line_naming_it(default, value, says) -> None:
+    with pytest.raises(ValueError, match=f"rate .*{says}|rate {says}"):
+        as_type_of(default, value, "rate")
+
+
+def test_parameters_take_the_type_of_their_default() -> None:
+    assert as_type_of(0.0, 25, "rate") == 25.0 and isinstance(as_type_of(0.0, 25, "r"), float)
+    assert as_type_of(0, 3.0, "seed") == 3 and isinstance(as_type_of(0, 3.0, "s"), int)
+    assert as_type_of((32, 32), [64.0], "layers") == (64,)
+    assert as_type_of([0.0, 0.0], [1, 2], "xy") == [1.0, 2.0]
+    assert as_type_of(["a"], "b", "keys") == ["b"]

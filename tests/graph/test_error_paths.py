@@ -75,7 +75,7 @@ def test_bringup_load_of_a_bad_checkpoint_is_one_line(graph, tmp_path: Path, kin
         # a whole number for a float parameter is that float: the task is the first refusal
         (["sim", "--ros-args", "-p", "mocap_rate_hz:=25", "-p", "task:=juggling"], "sim: unknown"),
         (["sim", "--ros-args", "-p", "mocap_rate_hz:=fast"], "mocap_rate_hz is a number, not"),
-        (["tracker", "--ros-args", "-p", "control_period_s:=[1]"], "control_period_s is a"),
+        (["tracker", "--ros-args", "-p", "control_period_s:=[1]"], "control_period_s is one value"),
         (["retrain", "/no/bag", "--task", "car_balance", "--out", "/tmp/x"], "cannot read bag"),
         (["bag_info", "/etc/passwd"], "bag_info: cannot read bag /etc/passwd"),
         (["bench", "--env", "CartPole-v1", "--quick", "--out", "/proc/x"], "cannot write to --out"),

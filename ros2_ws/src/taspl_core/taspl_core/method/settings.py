@@ -10,6 +10,7 @@ per-task `EnvDefaults` (which extends this class with run lengths and targets).
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any, TypeVar
@@ -105,20 +106,26 @@ def from_flat(cfg: T, params: Mapping[str, Any], prefix: str = "") -> T:
 def as_type_of(current: Any, value: Any, name: str) -> Any:
     """`value` as the type of the default `current` (a YAML 5 for a float, [64.0] for int
     layers, `64` for (64,)); a ValueError in one line names the setting otherwise."""
+    if value is None:  # rclpy's reading of `:=[]`
+        raise ValueError(f"{name} has no value")
     if isinstance(current, tuple | list):
         if not current:  # no element to take the type from
             return value
         kind = type(current[0])
         values = value if isinstance(value, list | tuple) else [value]
         return type(current)(as_type_of(kind(), v, name) for v in values)
+    if isinstance(value, list | tuple):
+        raise ValueError(f"{name} is one value, not {value!r}")
     if isinstance(current, bool):
         if not isinstance(value, bool):
             raise ValueError(f"{name} is true or false, not {value!r}")
         return value
     if isinstance(current, int | float) and (isinstance(value, bool) or not _is_number(value)):
         raise ValueError(f"{name} is a number, not {value!r}")
-    if isinstance(current, int) and float(value) != int(value):
+    if isinstance(current, int) and not (math.isfinite(float(value)) and float(value).is_integer()):
         raise ValueError(f"{name} is a whole number, not {value!r}")
+    if isinstance(current, int):
+        return int(float(value))
     return type(current)(value)
 
 

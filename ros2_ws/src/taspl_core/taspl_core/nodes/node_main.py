@@ -7,7 +7,9 @@ bag, save models, restore a terminal) before it exits.
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
+import os
 import signal
 import sys
 import time
@@ -40,8 +42,12 @@ def single_threaded_math() -> None:
     """One thread for this process's BLAS and OpenMP pools (NumPy's OpenBLAS, torch's
     intra-op threads). A node's matrices are small: a second thread costs more to wake than
     it saves, and its spin-wait takes a core from the graph's other processes (the puck's
-    lockstep run on 2 cores: 47.1 s with two threads a pool, 33.7 s with one). torch is set
-    only where it is loaded, so nodes without it do not pay its import."""
+    lockstep run on 2 cores: 47.1 s with two threads a pool, 33.7 s with one). The pools
+    loaded so far are limited now, those loaded later (scipy's OpenBLAS on a first solve)
+    by the environment they read as they load; torch only where it is loaded, so nodes
+    without it do not pay its import."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = "1"
     threadpool_limits(limits=1)
     if (torch := sys.modules.get("torch")) is not None:
         torch.set_num_threads(1)
@@ -164,6 +170,7 @@ def spin_node(
         except (ValueError, KeyError, OSError) as exc:  # bad parameters, files, devices
             print(f"{name}: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
             return 1
+        single_threaded_math()  # the pools the node's making loaded
         executor.add_node(node)
         while not stop and rclpy.ok() and not done(node):
             executor.spin_once(timeout_sec=0.1)
@@ -177,11 +184,16 @@ def spin_node(
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        for stream in (sys.stdout, sys.stderr):  # a watchdog's exit flushes nothing
+            with contextlib.suppress(OSError, ValueError):
+                stream.flush()
         faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
-        if node is not None:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        try:
+            if node is not None:
+                executor.remove_node(node)
+                node.destroy_node()
+            executor.shutdown()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
     return 0

@@ -169,6 +169,13 @@ class KeyboardTeleop(Node):
             self.learner.sent(h)
             self.status.count("corrections")
 
+    def close(self) -> None:
+        """The terminal and its status row back before rclpy's teardown, which a watchdog
+        may cut short (main's ExitStack does it again, harmlessly)."""
+        self.console.close()
+        if self.terminal is not None:
+            self.terminal.close()
+
 
 def main(args: list[str] | None = None) -> int:
     help_ = (YamlParameters("taspl_teleop", PARAMETERS),)
