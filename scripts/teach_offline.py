@@ -10,6 +10,12 @@ to see the spread over seeds or to try a setting before a graph run.
     source env.sh
     python scripts/teach_offline.py --task car_balance --episodes 14 --seeds 0 1 2 3
     python scripts/teach_offline.py --task object_pulling --episodes 9 --set fdm_lr=0.001
+    python scripts/teach_offline.py --task object_pulling --episodes 12 --reuse long_string
+
+With --reuse VARIANT the taught pi_o is then reused in that variant as the
+graph's reuse phases do: saved and loaded (`--load policy`, f afresh, or
+`--reuse-load both`, f from the taught one), `--reuse-episodes` of
+relearn_dynamics with no teacher, then evaluated in execute mode.
 
 Per seed it prints the evaluation (execute mode, no corrections): successes
 and the mean episode metric (car: steps to centred and still; puck:
@@ -21,8 +27,10 @@ a weak f.
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -46,11 +54,19 @@ class EpisodeResult:
 class OfflineTeaching:
     """One seed: explore, teach with the oracle, then evaluate."""
 
-    def __init__(self, task: str, seed: int, overrides: dict) -> None:
+    def __init__(
+        self,
+        task: str,
+        seed: int,
+        overrides: dict,
+        variant: str = "nominal",
+        mode: str = "teach",
+    ) -> None:
         self.seed = seed
         teacher = node_parameters("taspl_teleop", "oracle", task)
-        self.env = RobotTaskEnv(task, control_period=1.0 / make_task(task).control_rate)
-        self.agent, _ = learner_agent(task, seed=seed, overrides=overrides)
+        period = 1.0 / make_task(task).control_rate
+        self.env = RobotTaskEnv(task, variant, control_period=period)
+        self.agent, _ = learner_agent(task, variant, seed, overrides, mode)
         self.judge = task_judge(task)
         self.e_o = np.asarray(self.judge.e_o, dtype=float)
         band = [teacher["dead_band"] * e for e in self.judge.e_o]
@@ -66,7 +82,8 @@ class OfflineTeaching:
         self.episode = 0
 
     def run_episode(self, mode: str) -> EpisodeResult:
-        """mode: teach (the oracle corrects), execute, or expert (o_des from the expert, via f)."""
+        """mode: teach (the oracle corrects), relearn (no teacher, f learns), execute, or
+        expert (o_des from the expert, via f)."""
         s, _ = self.env.reset(seed=self.seed * 100_003 + self.episode)
         self.episode += 1
         corrections = steps = 0
@@ -91,6 +108,29 @@ class OfflineTeaching:
                 return EpisodeResult(steps, corrections, info["episode_metric"], bool(terminated))
 
 
+def reuse(taught: OfflineTeaching, args: argparse.Namespace, overrides: dict) -> OfflineTeaching:
+    """The graph's reuse phases: the taught models through checkpoints, f relearned."""
+    run = OfflineTeaching(args.task, taught.seed, overrides, args.reuse, "relearn_dynamics")
+    with tempfile.TemporaryDirectory() as where:
+        taught.agent.save(Path(where))
+        run.agent.load(Path(where), args.reuse_load)
+    for _ in range(args.reuse_episodes):
+        run.run_episode("relearn")
+    run.start_evaluation()
+    return run
+
+
+def summary(run: OfflineTeaching, n_eval: int) -> str:
+    executed = [run.run_episode("execute") for _ in range(n_eval)]
+    expert = [run.run_episode("expert") for _ in range(2)]
+    return (
+        f"execute {sum(e.success for e in executed)}/{n_eval} goal, "
+        f"metric {np.mean([e.metric for e in executed]):.3f} "
+        f"({', '.join(f'{e.metric:.3g}' for e in executed)}); "
+        f"expert via f {np.mean([e.metric for e in expert]):.3f}"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="car_balance")
@@ -99,6 +139,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="a learner parameter"
+    )
+    parser.add_argument("--reuse", metavar="VARIANT", help="then reuse pi_o in this variant")
+    parser.add_argument("--reuse-episodes", type=int, default=4, help="relearn_dynamics episodes")
+    parser.add_argument(
+        "--reuse-load",
+        choices=("policy", "both"),
+        default="policy",
+        help="what the reuse loads: pi_o (f afresh) or both (f from the taught one)",
     )
     args = parser.parse_args(argv)
     overrides = {}
@@ -116,16 +164,12 @@ def main(argv: list[str] | None = None) -> None:
             parser.error(str(err))
         taught = [run.run_episode("teach") for _ in range(args.episodes)]
         run.start_evaluation()
-        executed = [run.run_episode("execute") for _ in range(args.eval)]
-        expert = [run.run_episode("expert") for _ in range(2)]
-        print(
-            f"seed {seed}: {sum(e.corrections for e in taught)} corrections; "
-            f"execute {sum(e.success for e in executed)}/{args.eval} goal, "
-            f"metric {np.mean([e.metric for e in executed]):.3f} "
-            f"({', '.join(f'{e.metric:.3g}' for e in executed)}); "
-            f"expert via f {np.mean([e.metric for e in expert]):.3f}; "
-            f"{time.monotonic() - start:.0f} s"
-        )
+        line = f"seed {seed}: {sum(e.corrections for e in taught)} corrections; "
+        line += summary(run, args.eval)
+        if args.reuse:
+            reused = reuse(run, args, overrides)
+            line += f"; {args.reuse}, 0 corrections: {summary(reused, args.eval)}"
+        print(f"{line}; {time.monotonic() - start:.0f} s")
 
 
 if __name__ == "__main__":

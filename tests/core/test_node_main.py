@@ -22,7 +22,9 @@ def broken():
     raise ValueError("no such task")
 
 code = spin_node(broken, "probe", "probe: a node that cannot start", ["probe"])
-pools = {d["internal_api"]: d["num_threads"] for d in threadpool_info()}
+import numpy as np, scipy.linalg  # a pool loaded after the set-up, as a node's first solve
+scipy.linalg.solve(np.eye(3), np.ones(3))
+pools = {d["filepath"]: d["num_threads"] for d in threadpool_info()}
 env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
 print(json.dumps({"code": code, "torch": torch.get_num_threads(), "pools": pools, "env": env}))
 """
@@ -38,7 +40,7 @@ def test_every_node_runs_its_blas_openmp_and_torch_pools_on_one_thread() -> None
     report = json.loads(out.stdout.strip().splitlines()[-1])
     assert report["code"] == 1 and "no such task" in out.stderr
     assert report["torch"] == 1
-    assert report["pools"] and set(report["pools"].values()) == {1}, report
+    assert len(report["pools"]) >= 3 and set(report["pools"].values()) == {1}, report
     # and the pools a node loads later read one thread from the environment as they load
     assert report["env"] == {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 

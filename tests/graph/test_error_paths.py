@@ -76,6 +76,8 @@ def test_bringup_load_of_a_bad_checkpoint_is_one_line(graph, tmp_path: Path, kin
         (["sim", "--ros-args", "-p", "mocap_rate_hz:=25", "-p", "task:=juggling"], "sim: unknown"),
         (["sim", "--ros-args", "-p", "mocap_rate_hz:=fast"], "mocap_rate_hz is a number, not"),
         (["tracker", "--ros-args", "-p", "control_period_s:=[1]"], "control_period_s is one value"),
+        # rclpy's own parameter of the wrong type
+        (["learner", "--ros-args", "-p", "use_sim_time:=5"], "learner: Trying to set parameter"),
         (["retrain", "/no/bag", "--task", "car_balance", "--out", "/tmp/x"], "cannot read bag"),
         (["bag_info", "/etc/passwd"], "bag_info: cannot read bag /etc/passwd"),
         (["bench", "--env", "CartPole-v1", "--quick", "--out", "/proc/x"], "cannot write to --out"),

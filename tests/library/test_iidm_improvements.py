@@ -150,6 +150,10 @@ def test_each_member_of_the_stacked_ensemble_learns_bit_for_bit_as_a_model_of_it
     # the look-ahead's per-member states, too
     ahead = fdm.predict_all(together)
     np.testing.assert_array_equal(ahead[2], alone[2].predict_all(together[2]))
+    # and one state, as ForwardModel takes it: each member's next state
+    one = fdm(torch.tensor([0.3, -1.0]), torch.tensor(2))
+    assert one.shape == (5, 2)
+    torch.testing.assert_close(one[4], alone[4](torch.tensor([0.3, -1.0]), torch.tensor(2)))
 
 
 def test_an_ensemble_saved_as_separate_members_still_loads(tmp_path) -> None:
@@ -166,6 +170,24 @@ def test_an_ensemble_saved_as_separate_members_still_loads(tmp_path) -> None:
     np.testing.assert_array_equal(
         back.predict_all(s), np.stack([m.predict_all(s) for m in members])
     )
+
+
+def test_an_f_of_another_size_is_refused_and_the_agents_models_kept(tmp_path) -> None:
+    cfg = AgentConfig(fdm_ensemble=3, uncertainty_penalty=0.5)
+    single = PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0), AgentConfig(), seed=0)
+    single.save(tmp_path)
+    ensemble = PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0), cfg, seed=1)
+    kept = ensemble.fdm
+    with pytest.raises(checkpoints.CheckpointError, match="set fdm_ensemble=1 to use"):
+        ensemble.load(tmp_path, "dynamics")
+    assert ensemble.fdm is kept and ensemble.iidm.uncertainty == 0.5
+    # a single f saved before checkpoints named their members still loads as one
+    path = tmp_path / "dynamics.pt"
+    blob = torch.load(path, weights_only=True)
+    del blob["meta"]["members"]
+    path.unlink()
+    torch.save(blob, path)
+    assert single.load(tmp_path, "dynamics") == [path]
 
 
 def test_the_agent_builds_f_and_the_iidm_from_its_settings() -> None:

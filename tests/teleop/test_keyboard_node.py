@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 import termios
 
 import pytest
@@ -88,6 +89,18 @@ def test_keys_become_corrections_and_the_terminal_is_restored(graph) -> None:
         proc.close_pty()
 
 
+CRASHING_KEYBOARD = f"""
+import sys
+from taspl_teleop.nodes import keyboard
+
+def fault(*args, **kwargs):
+    raise RuntimeError("injected fault")
+
+keyboard.KeyboardTeleop.__init__ = fault
+sys.exit(keyboard.main(["keyboard", *{list(FAST_STATUS)!r}]))
+"""
+
+
 @pytest.mark.parametrize("how", ["ctrl-d", "sigterm", "bad-keys", "crash"])
 def test_terminal_left_as_found_on_every_exit(graph, how: str) -> None:
     proc = None
@@ -99,12 +112,11 @@ def test_terminal_left_as_found_on_every_exit(graph, how: str) -> None:
             assert proc.popen.wait(20) == 1
             assert "Traceback" not in proc.wait_for_log("1 'more' key sets but 3 'less' key sets")
         elif how == "crash":
-            # rclpy's own use_sim_time of the wrong type is a crash (rclpy raises as the node is
-            # made), after the terminal went raw.
-            cmd = ["keyboard", *FAST_STATUS, "-p", "use_sim_time:=5"]
-            proc = PtyProcess(graph, cmd, "keyboard")
+            # A fault no input check foresaw (a RuntimeError as the node is made), after the
+            # terminal went raw: a traceback, and the terminal still put back.
+            proc = PtyProcess(graph, [sys.executable, "-c", CRASHING_KEYBOARD], "keyboard")
             assert proc.popen.wait(20) not in (0, None)
-            proc.wait_for_log("Traceback")
+            proc.wait_for_log("RuntimeError: injected fault")
         else:
             # use_sim_time with no /clock at all: the terminal is still read (steady timer).
             proc = start(graph, "-p", "use_sim_time:=true")

@@ -283,7 +283,12 @@ class PilotingAgent:
         directory = Path(directory)
         expected = {
             "policy": {"obs_dim": self.spec.obs_dim},
-            "fdm": {"state_dim": self.spec.state_dim, "num_actions": self.spec.num_actions},
+            "fdm": {
+                "state_dim": self.spec.state_dim,
+                "num_actions": self.spec.num_actions,
+                # an f of another size would drop the IIDM's uncertainty weight unannounced
+                "members": self.cfg.fdm_ensemble,
+            },
         }
         models, loaded = {}, []
         for kind, _, name in self._models(which):

@@ -46,6 +46,10 @@ def _meta(model: Model) -> dict:
     }
 
 
+DEFAULT_META = {"members": 1}
+"""What a checkpoint written before a field existed holds (a single f had no `members`)."""
+
+
 class CheckpointError(ValueError):
     """A checkpoint refused (on load or save); the message is one line naming the file."""
 
@@ -162,8 +166,15 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
     if meta.get("kind") != kind:
         raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} model, expected {kind!r}")
     for key, value in expected.items():
-        if meta.get(key) != value:
-            raise CheckpointError(f"{path}: {key} is {meta.get(key)}, this task needs {value}")
+        found = meta.get(key, DEFAULT_META.get(key))
+        if found == value:
+            continue
+        if key == "members":
+            raise CheckpointError(
+                f"{path}: an f of {found} member(s), the agent is set for fdm_ensemble={value}"
+                f" (set fdm_ensemble={found} to use this f)"
+            )
+        raise CheckpointError(f"{path}: {key} is {found}, this task needs {value}")
     if meta.get("task") != task:
         raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
     if bad := _non_finite(state):

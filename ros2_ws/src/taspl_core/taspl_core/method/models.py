@@ -228,6 +228,10 @@ class FdmEnsemble(_NumpyMirrored):
         self._np = NumpyFdm(mlp, self.state_dim, self.state_scale, self.delta_scale)
 
     def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Each member's next state: (K, d) for one state, (K, B, d) for a batch shared by
+        the members or for a (K, B, d) batch of each member's own."""
+        if s.dim() == 1:
+            return self.forward(s.unsqueeze(0), a.unsqueeze(0))[:, 0]
         enc = (
             nn.functional.one_hot(a.long(), self.num_actions).float()
             if self.num_actions

@@ -19,6 +19,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -146,8 +147,8 @@ def spin_node(
 ) -> int:
     """Run `make_node()` until SIGINT/SIGTERM or `done(node)`; then drain, call its
     `close()`, exit 0. A node that cannot start for bad parameters or files (ValueError,
-    KeyError, OSError) exits 1 with one line. `settings`: the dataclasses the node declares
-    its parameters from, for --help."""
+    KeyError, OSError, rclpy's ParameterException) exits 1 with one line. `settings`: the
+    dataclasses the node declares its parameters from, for --help."""
     argv = list(sys.argv if argv is None else argv)
     if (early := help_or_init(name, doc, argv, settings, SignalHandlerOptions.NO)) is not None:
         return early
@@ -167,10 +168,10 @@ def spin_node(
     try:
         try:
             node = make_node()
-        except (ValueError, KeyError, OSError) as exc:  # bad parameters, files, devices
+        # bad parameters (ours and rclpy's own, such as use_sim_time:=5), files, devices
+        except (ValueError, KeyError, OSError, ParameterException) as exc:
             print(f"{name}: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
             return 1
-        single_threaded_math()  # the pools the node's making loaded
         executor.add_node(node)
         while not stop and rclpy.ok() and not done(node):
             executor.spin_once(timeout_sec=0.1)
