@@ -50,10 +50,6 @@ DEFAULT_META = {"members": 1}
 """What a checkpoint written before a field existed holds (a single f had no `members`)."""
 
 
-def _whole_at_least_one(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
-
-
 class CheckpointError(ValueError):
     """A checkpoint refused (on load or save); the message is one line naming the file."""
 
@@ -169,10 +165,6 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
         raise CheckpointError(f"{path}: checkpoint format {meta.get('format')}, expected {FORMAT}")
     if meta.get("kind") != kind:
         raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} model, expected {kind!r}")
-    if meta.get("task") != task:
-        raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
-    if kind == "fdm" and not _whole_at_least_one(meta.get("members", 1)):
-        raise CheckpointError(f"{path}: an f of {meta['members']} members; refused")
     for key, value in expected.items():
         found = meta.get(key, DEFAULT_META.get(key))
         if found == value:
@@ -183,6 +175,8 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
                 f" (set fdm_ensemble={found} to use this f)"
             )
         raise CheckpointError(f"{path}: {key} is {found}, this task needs {value}")
+    if meta.get("task") != task:
+        raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
     if bad := _non_finite(state):
         raise CheckpointError(f"{path}: {bad} holds non-finite values; refused")
     model: Model
@@ -192,6 +186,8 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
                 meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
             )
         elif kind == "fdm":
+            if int(meta.get("members", 1)) < 1:
+                raise CheckpointError(f"{path}: an f of {meta['members']} members; refused")
             members = [
                 ForwardModel(
                     meta["state_dim"],
