@@ -155,6 +155,10 @@ def main(argv: list[str] | None = None) -> None:
         if not value:
             parser.error(f"--set needs NAME=VALUE, got {item!r}")
         overrides[name] = yaml.safe_load(value)
+    try:  # an unknown task or variant: one line, before any teaching
+        make_task(args.task, args.reuse or "nominal")
+    except ValueError as err:
+        parser.error(str(err))
     print(f"{args.task}, {args.episodes} episodes then {args.eval} evaluated, {overrides or ''}")
     for seed in args.seeds:
         start = time.monotonic()

@@ -188,6 +188,14 @@ def test_an_f_of_another_size_is_refused_and_the_agents_models_kept(tmp_path) ->
     path.unlink()
     torch.save(blob, path)
     assert single.load(tmp_path, "dynamics") == [path]
+    # the task is named before the size, and a member count that is no count is refused
+    for meta, told in (({"task": "other"}, "trained for task 'other'"),
+                       ({"members": 0}, "an f of 0 members; refused"),
+                       ({"members": True}, "an f of True members; refused")):  # fmt: skip
+        path.unlink()
+        torch.save({**blob, "meta": {**blob["meta"], **meta}}, path)
+        with pytest.raises(checkpoints.CheckpointError, match=told):
+            ensemble.load(tmp_path, "dynamics")
 
 
 def test_the_agent_builds_f_and_the_iidm_from_its_settings() -> None:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "teach_offline.py"
@@ -32,14 +33,28 @@ def test_the_reuse_phase_takes_the_taught_policy_and_a_fresh_or_the_taught_f() -
     taught = offline.OfflineTeaching("object_pulling", 0, short)
     assert taught.run_episode("teach").corrections > 0
     taught.start_evaluation()
-    for load in ("policy", "both"):
+
+    def reused(load: str, episodes: int):
         args = argparse.Namespace(
-            task="object_pulling", reuse="long_string", reuse_episodes=1, reuse_load=load
+            task="object_pulling", reuse="long_string", reuse_episodes=episodes, reuse_load=load
         )
-        reused = offline.reuse(taught, args, short)
-        assert reused.env.variant == "long_string" and reused.agent.mode == "execute"
-        assert _same(reused.agent.policy, taught.agent.policy)  # pi_o frozen while f relearns
-        # f relearned in the long string: from its own fresh weights, or from the taught f
-        assert not _same(reused.agent.fdm, taught.agent.fdm)
-        result = reused.run_episode("execute")
+        return offline.reuse(taught, args, short)
+
+    # what each choice starts f from: its own fresh weights, or the taught f
+    assert not _same(reused("policy", 0).agent.fdm, taught.agent.fdm)
+    assert _same(reused("both", 0).agent.fdm, taught.agent.fdm)
+    for load in ("policy", "both"):
+        run = reused(load, 1)
+        assert run.env.variant == "long_string" and run.agent.mode == "execute"
+        assert _same(run.agent.policy, taught.agent.policy)  # pi_o frozen while f relearns
+        assert not _same(run.agent.fdm, taught.agent.fdm)  # f relearned in the long string
+        result = run.run_episode("execute")
         assert result.corrections == 0 and np.isfinite(result.metric)
+
+
+def test_an_unknown_reuse_variant_is_one_line_before_any_teaching(capsys) -> None:
+    with pytest.raises(SystemExit) as stop:
+        _script().main(["--task", "object_pulling", "--reuse", "bogus", "--seeds", "0"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "no variant 'bogus'" in err and "Traceback" not in err

@@ -50,6 +50,10 @@ DEFAULT_META = {"members": 1}
 """What a checkpoint written before a field existed holds (a single f had no `members`)."""
 
 
+def _whole_at_least_one(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+
+
 class CheckpointError(ValueError):
     """A checkpoint refused (on load or save); the message is one line naming the file."""
 
@@ -165,18 +169,21 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
         raise CheckpointError(f"{path}: checkpoint format {meta.get('format')}, expected {FORMAT}")
     if meta.get("kind") != kind:
         raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} model, expected {kind!r}")
-    for key, value in expected.items():
+    for key, value in expected.items():  # the shapes first: they say what the file is
         found = meta.get(key, DEFAULT_META.get(key))
-        if found == value:
-            continue
-        if key == "members":
-            raise CheckpointError(
-                f"{path}: an f of {found} member(s), the agent is set for fdm_ensemble={value}"
-                f" (set fdm_ensemble={found} to use this f)"
-            )
-        raise CheckpointError(f"{path}: {key} is {found}, this task needs {value}")
+        if key != "members" and found != value:
+            raise CheckpointError(f"{path}: {key} is {found}, this task needs {value}")
     if meta.get("task") != task:
         raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
+    if kind == "fdm":
+        found = meta.get("members", DEFAULT_META["members"])
+        if not _whole_at_least_one(found):
+            raise CheckpointError(f"{path}: an f of {found} members; refused")
+        if "members" in expected and found != expected["members"]:
+            raise CheckpointError(
+                f"{path}: an f of {found} member(s), the agent is set for"
+                f" fdm_ensemble={expected['members']} (set fdm_ensemble={found} to use this f)"
+            )
     if bad := _non_finite(state):
         raise CheckpointError(f"{path}: {bad} holds non-finite values; refused")
     model: Model
@@ -186,8 +193,6 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
                 meta["obs_dim"], meta["hidden"], state["obs_scale"].tolist(), state["e_o"].tolist()
             )
         elif kind == "fdm":
-            if int(meta.get("members", 1)) < 1:
-                raise CheckpointError(f"{path}: an f of {meta['members']} members; refused")
             members = [
                 ForwardModel(
                     meta["state_dim"],

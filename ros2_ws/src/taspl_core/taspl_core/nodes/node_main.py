@@ -19,7 +19,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -37,6 +37,10 @@ TEARDOWN_S = 5.0
 go to stderr and the process exits 1 (faulthandler's watchdog needs no GIL): rclpy 7.1.6's
 EventsExecutor.shutdown was seen once spinning in a QoS event handler's exit at 95 % of a
 core after stray publishers, an orphan for as long as nobody killed it."""
+
+
+BAD_ROS_PARAMETER = (InvalidParameterTypeException, InvalidParameterValueException)
+"""rclpy's refusals of a parameter value given on the command line or in a file."""
 
 
 def single_threaded_math() -> None:
@@ -147,7 +151,7 @@ def spin_node(
 ) -> int:
     """Run `make_node()` until SIGINT/SIGTERM or `done(node)`; then drain, call its
     `close()`, exit 0. A node that cannot start for bad parameters or files (ValueError,
-    KeyError, OSError, rclpy's ParameterException) exits 1 with one line. `settings`: the
+    KeyError, OSError, a bad value of rclpy's own parameters) exits 1 with one line. `settings`: the
     dataclasses the node declares its parameters from, for --help."""
     argv = list(sys.argv if argv is None else argv)
     if (early := help_or_init(name, doc, argv, settings, SignalHandlerOptions.NO)) is not None:
@@ -168,8 +172,9 @@ def spin_node(
     try:
         try:
             node = make_node()
-        # bad parameters (ours and rclpy's own, such as use_sim_time:=5), files, devices
-        except (ValueError, KeyError, OSError, ParameterException) as exc:
+        # bad parameters (ours, and values of rclpy's own such as use_sim_time:=5), files,
+        # devices; a parameter declared twice or not at all is a bug and keeps its traceback
+        except (ValueError, KeyError, OSError, *BAD_ROS_PARAMETER) as exc:
             print(f"{name}: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
             return 1
         executor.add_node(node)
