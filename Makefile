@@ -11,7 +11,7 @@ BUILD_OK := ros2_ws/install/.build-ok
 WS_INPUTS := $(shell find ros2_ws/src \( -name package.xml -o -name setup.py -o -name setup.cfg \
   -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' \) -not -path '*/build/*') \
   $(shell find ros2_ws/src -mindepth 2 -maxdepth 3 -type d \( -name config -o -name launch \
-  -o -name models -o -name data \))
+  -o -name models -o -name data -o -name foxglove \))
 RUN := source ./env.sh &&
 PYTEST_ARGS ?=
 

@@ -3,9 +3,11 @@ episode gate around resets, fresh corrections, start-up peers and the episode lo
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from taspl_core.method import learner_session as session
 from taspl_core.method.agent import PilotingAgent
@@ -156,3 +158,34 @@ def test_pause_holds_the_newest_tick_for_lockstep_and_drops_it_in_real_time(
     run.tick(np.array([0.4, 0.0]), None)
     fields = run.status(0)
     assert (fields["episode_step"], fields["episode_corrections"]) == (2, 1)
+
+
+def test_a_viewer_gets_fs_prediction_of_each_state_the_recent_feedback_rate_and_the_path(
+    tmp_path: Path,
+) -> None:
+    agent = PilotingAgent.create(SPEC, (1.0, 1.0), (0.1, 0.1), AgentConfig(explore_steps=0))
+    cfg = session.LearnerSettings(checkpoint_dir=str(tmp_path), control_rate=5.0)
+    cfg = dataclasses.replace(cfg, feedback_window=3)
+    run = session.LearnerSession(agent, ToyTask(), cfg)
+    states = [np.array([0.5, 0.1 * k]) for k in range(5)]
+    corrected = [np.array([1]), None, np.array([1]), None, None]
+    expected = None
+    for s, h in zip(states, corrected, strict=True):
+        decision = run.tick(s, h)
+        if expected is None:
+            assert run.predicted is None  # the episode's first state: nothing predicted it
+        else:
+            np.testing.assert_array_equal(run.predicted, expected)
+        expected = agent.predict_next(s, decision.action)
+        assert expected.shape == (2,) and np.all(np.isfinite(expected))
+    # the last 3 ticks held one correction; the episode's 5 held two
+    assert run.status(0)["recent_feedback_rate"] == 1 / 3
+    assert run.status(0)["feedback_rate"] == 2 / 5
+    assert run.tick(states[0], None) is None  # time is up
+    run.end()
+    np.testing.assert_array_equal(run.last_path, np.stack([*states, states[0]])[:, [0]])
+    run.tick(states[0], np.array([1]))
+    assert run.predicted is None  # a new episode starts from a reset, not from f's guess
+    assert run.status(0)["recent_feedback_rate"] == 1 / 3  # the window runs across episodes
+    with pytest.raises(ValueError, match="feedback_window must be 1 or more"):
+        session.LearnerSession(agent, ToyTask(), dataclasses.replace(cfg, feedback_window=0))

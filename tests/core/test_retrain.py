@@ -97,6 +97,7 @@ def write_teaching_bag(
                     step=tick,
                     episode_return=0.0,
                     feedback_rate=0.0,
+                    recent_feedback_rate=0.0,
                     fdm_loss=0.0,
                     policy_loss=0.0,
                     rejected=0,

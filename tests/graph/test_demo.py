@@ -1,4 +1,5 @@
-"""The short demo runs through, and its report holds the run's own figures and numbers."""
+"""The short demo runs through, and its report holds the run's own figures and numbers, in
+summary.md and in summary.html as Chromium renders it."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
+
+from tests.browser import rendered_images
 
 pytestmark = [pytest.mark.graph, pytest.mark.learning]
 FIGURES = [
@@ -47,3 +50,8 @@ def test_quick_demo_writes_its_report(graph, tmp_path: Path) -> None:
         assert re.search(r"\d+ episodes, return -?\d+\.\d", row), row
         assert (report / "bags" / phase / "metadata.yaml").exists(), phase
     assert (report / "checkpoints" / "car_teach" / "policy.pt").exists()
+    # the same report as one page, every figure rendered in a real browser
+    images = rendered_images(report / "summary.html")
+    assert sorted(i["alt"] for i in images) == sorted(Path(n).stem for n in FIGURES)
+    for image in images:
+        assert image["complete"] and image["width"] > 300 and image["shown"] > 100, image

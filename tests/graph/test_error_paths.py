@@ -83,6 +83,8 @@ def test_bringup_load_of_a_bad_checkpoint_is_one_line(graph, tmp_path: Path, kin
         (["bench", "--env", "CartPole-v1", "--quick", "--out", "/proc/x"], "cannot write to --out"),
         (["bringup", "--set", "learner.policy_lrr=1"], "learner has no parameter 'policy_lrr'"),
         (["bringup", "--params-file", "/no/such.yaml"], "params_file /no/such.yaml: no such file"),
+        (["viewer_bridge", "--ros-args", "-p", "address:=0.0.0.0"], "set allow_network:=true"),
+        (["viewer_bridge", "--ros-args", "-p", "port:=70000"], "port 70000 is not a TCP port"),
     ],
 )
 def test_bad_input_is_one_line_and_a_non_zero_exit(graph, cmd: list[str], says: str) -> None:
@@ -101,6 +103,7 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(graph, cmd: list[str], says: 
         "cartesian_controller",
         "learner",
         "recorder",
+        "viewer_bridge",
         "oracle",
         "keyboard",
         "joystick",

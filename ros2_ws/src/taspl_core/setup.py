@@ -13,6 +13,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
+        ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     include_package_data=True,
     zip_safe=False,
@@ -31,6 +32,7 @@ setup(
             "retrain = taspl_core.nodes.retrain:main",
             "demo = taspl_core.nodes.demo:main",
             "bench = taspl_core.bench.cli:main",
+            "viewer_bridge = taspl_core.nodes.viewer_bridge:main",
         ],
     },
 )

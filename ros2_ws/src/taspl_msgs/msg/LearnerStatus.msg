@@ -6,6 +6,9 @@ uint32 step
 float64 episode_return
 # Corrections per step over the current episode.
 float64 feedback_rate
+# Corrections per step over the last feedback_window ticks, across episodes: the curve a
+# teacher watches fall.
+float64 recent_feedback_rate
 float64 fdm_loss
 float64 policy_loss
 # Inputs rejected so far (bad corrections, bad states, stale streams, ...).

@@ -1,11 +1,14 @@
-"""`bench`: run the thesis's Gymnasium experiments, one cell or a grid, across cores.
+"""`bench`: run the thesis's Gymnasium experiments, one cell or a grid, across cores
+or on a Ray cluster.
 
     bench --algorithm piloting tips --env CartPole-v1 --variant fn mph --seeds 10 --out DIR
+    bench ... --backend ray [--address HOST:PORT] --out DIR
+    bench ... --resume DIR          (after an interruption: only the runs DIR lacks)
 
 Each (algorithm, env, fdm, seed) is one run: teach in the original
 environment, then reuse in every --variant (and/or the --set change). Writes
-DIR/summary.csv, DIR/table.md (thesis Table I), DIR/curves/*.json and
-DIR/curves_<env>_<variant>.png.
+DIR/summary.csv, DIR/table.md (thesis Table I), DIR/curves/*.json,
+DIR/curves_<env>_<variant>.png and each run's result in DIR/runs/ as it finishes.
 """
 
 from __future__ import annotations
@@ -13,7 +16,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import multiprocessing as mp
 import os
 import sys
 from itertools import product
@@ -23,7 +25,8 @@ import yaml
 from tqdm import tqdm
 
 from taspl_core.bench import plots, table
-from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant, run
+from taspl_core.bench.backends import BACKENDS, Failure, RunStore, describe, execute, make_backend
+from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant
 from taspl_core.envs.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
 from taspl_core.method.dynamics import FDM_STRATEGIES
 
@@ -97,8 +100,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per cell")
     p.add_argument("--seed-offset", type=int, default=0)
-    p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel workers")
+    p.add_argument("--out", type=Path, help="output directory")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="the --out of an interrupted bench of this grid: run only what DIR/runs lacks",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="parallel workers (with --backend ray and no --address: the local Ray's CPUs)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local: a process pool on this machine; ray: each run a Ray task",
+    )
+    p.add_argument(
+        "--address", help="with --backend ray: an existing Ray cluster (HOST:PORT or 'auto')"
+    )
     p.add_argument("--quick", action="store_true", help=f"short runs for CI: {QUICK}")
     p.add_argument("--teach-steps", type=int, help="override the env's teaching steps")
     p.add_argument("--reuse-steps", type=int, help="override the env's reuse steps")
@@ -188,8 +211,22 @@ def write_outputs(out: Path, rows: list[dict], curves: list[dict]) -> None:
     plots.plot_curves(curves, out, targets, measures)
 
 
+def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.resume and args.out and args.resume != args.out:
+        p.error("--resume DIR writes to DIR: give --out DIR or neither")
+    args.out = args.out or args.resume
+    if not args.out:
+        p.error("give --out DIR (or --resume DIR)")
+    if args.address and args.backend != "ray":
+        p.error("--address names a Ray cluster: use it with --backend ray")
+    if args.jobs < 1:
+        p.error("--jobs takes 1 or more")
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _check_args(parser, args)
     try:
         specs = make_specs(args)
     except ValueError as err:
@@ -202,25 +239,40 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         print(f"bench: cannot write to --out {args.out}: {err.strerror or err}", file=sys.stderr)
         return 2
-    rows: list[dict] = []
-    curves: list[dict] = []
-    jobs = max(1, min(args.jobs, len(specs)))
-    bar = tqdm(total=len(specs), desc="bench runs", unit="run")
-    if jobs == 1:
-        outputs = map(run, specs)
-    else:
-        pool = mp.get_context("spawn").Pool(jobs)
-        outputs = pool.imap_unordered(run, specs)
-    for output in outputs:
-        rows += output.rows
-        curves += output.curves
-        bar.update(1)
+    store = RunStore(args.out)
+    todo = [s for s in specs if not (args.resume and store.load(s))]
+    if args.resume:
+        print(f"bench: {len(specs) - len(todo)} of {len(specs)} runs already in {store.dir}")
+    failures: list[Failure] = []
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="bench runs", unit="run")
+    backend = make_backend(args.backend, max(1, min(args.jobs, len(todo))), args.address)
+    try:
+        for spec, outcome in execute(todo, backend, lambda line: bar.write(line, file=sys.stderr)):
+            if isinstance(outcome, Failure):
+                failures.append(outcome)
+            else:
+                store.save(spec, outcome)
+            bar.update(1)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"bench: interrupted; finished runs are in {store.dir}, and "
+              f"`bench ... --resume {args.out}` runs the rest", file=sys.stderr)  # fmt: skip
+        return 130
+    finally:
+        backend.close()
     bar.close()
-    if jobs > 1:
-        pool.close()
-        pool.join()
-    write_outputs(args.out, rows, curves)
+    # every output from the stored runs: a resumed grid writes what an unbroken one does
+    outputs = [o for s in specs if (o := store.load(s)) is not None]
+    write_outputs(
+        args.out, [r for o in outputs for r in o.rows], [c for o in outputs for c in o.curves]
+    )
     print((args.out / "table.md").read_text())
+    if failures:
+        print(f"bench: {len(failures)} of {len(specs)} runs failed and are left out of "
+              f"{args.out}; `bench ... --resume {args.out}` runs them again:", file=sys.stderr)  # fmt: skip
+        for f in failures:
+            print(f"  {describe(f.spec)}: {f.error}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -33,7 +33,10 @@ class Phase:
 
 
 def phases(
-    episodes_scale: float = 1.0, teacher: str = "oracle", viewer: bool = False
+    episodes_scale: float = 1.0,
+    teacher: str = "oracle",
+    viewer: bool = False,
+    viewer_bridge: bool = False,
 ) -> list[Phase]:
     """The demo's phases; `episodes_scale` < 1 gives the short CI variant.
 
@@ -44,7 +47,12 @@ def phases(
     def n(episodes: int) -> int:
         return max(2, round(episodes * episodes_scale))
 
-    live = {"teacher": teacher, "lockstep": teacher == "oracle", "viewer": viewer}
+    live = {
+        "teacher": teacher,
+        "lockstep": teacher == "oracle",
+        "viewer": viewer,
+        "viewer_bridge": viewer_bridge,
+    }
     # The short variant also seeds f with fewer random steps (the configured N_e is 2000).
     live["explore_steps"] = 400 if episodes_scale < 1 else -1
     car = GraphOptions(task="car_balance", record=True, **live)

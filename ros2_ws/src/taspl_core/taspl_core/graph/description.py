@@ -51,6 +51,9 @@ class GraphOptions:
     )
     explore_steps: int = setting(-1, "random steps that seed f first; -1: the learner's N_e")
     viewer: bool = setting(False, "open the MuJoCo viewer (needs a display)")
+    viewer_bridge: bool = setting(
+        False, "serve every topic live to Foxglove (viewer_bridge, ws://127.0.0.1:8765)"
+    )
     network: bool = setting(
         False, "discover nodes on other hosts too (SUBNET); false keeps the graph on this host"
     )
@@ -184,6 +187,8 @@ def describe_graph(
     specs = []
     if opts.record:
         specs.append(node("taspl_core", "recorder", {"output": opts.bag, **sim_time}))
+    if opts.viewer_bridge:
+        specs.append(node("taspl_core", "viewer_bridge", {**sim_time}))
     if opts.robot == "sim":
         sim_mode = "lockstep" if opts.lockstep else "realtime"
         specs.append(

@@ -1,4 +1,5 @@
-"""The demo's report: figures like the thesis's (6-10 to 6-13) and a markdown summary.
+"""The demo's report: figures like the thesis's (6-10 to 6-13), a markdown summary and the
+same summary as one HTML page with the figures inside it (readable offline, sent as one file).
 
 Everything is drawn from what the run left on disk: each phase's
 episodes.csv and its bag, so a report can be redrawn from a finished run.
@@ -6,9 +7,12 @@ episodes.csv and its bag, so a report can be redrawn from a finished run.
 
 from __future__ import annotations
 
+import base64
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
+import markdown
 import matplotlib
 
 matplotlib.use("Agg")
@@ -138,3 +142,26 @@ def describe(rows: Rows) -> str:
     if metric:
         text += f", Hausdorff distance {np.mean(metric):.3f} m (best {np.min(metric):.3f} m)"
     return text
+
+
+PAGE_STYLE = (
+    "body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}"
+    "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.3em .6em}"
+    "img{max-width:100%;display:block;margin:1em 0}"
+)
+IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+\.png)\)")
+
+
+def html_page(summary_md: str, folder: Path, title: str) -> str:
+    """The markdown summary as one HTML page, each PNG it names (relative to `folder`)
+    inlined as a data URI."""
+
+    def inline(match: re.Match[str]) -> str:
+        data = base64.b64encode((folder / match.group(2)).read_bytes()).decode()
+        return f"![{match.group(1)}](data:image/png;base64,{data})"
+
+    body = markdown.markdown(IMAGE.sub(inline, summary_md), extensions=["tables"])
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{title}</title>'
+        f"<style>{PAGE_STYLE}</style></head>\n<body>\n{body}\n</body></html>\n"
+    )

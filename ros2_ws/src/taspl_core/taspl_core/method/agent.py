@@ -157,6 +157,14 @@ class PilotingAgent:
     def fdm(self) -> FDM | None:
         return self.dynamics.fdm
 
+    def predict_next(self, s: np.ndarray, action: int) -> np.ndarray | None:
+        """f's next state for `action` at `s` (an ensemble's mean): what a person compares
+        with the state that follows. None where the dynamics are not a learned f."""
+        if self.fdm is None:
+            return None
+        every = self.fdm.predict_all(np.asarray(s, dtype=float))
+        return (every.mean(axis=0) if every.ndim == 3 else every)[action]
+
     @property
     def fdm_loss(self) -> float:
         return self.dynamics.loss

@@ -8,7 +8,7 @@ episode ends and what is logged and saved then.
 
 from __future__ import annotations
 
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,9 @@ class LearnerSettings:
     reset_service: str = setting("/sim/reset", "ResetEpisode service of the simulator ('': none)")
     reset_dynamics_on_relearn: bool = setting(
         False, "relearn_dynamics starts f from scratch instead of from the current model"
+    )
+    feedback_window: int = setting(
+        50, "ticks over which LearnerStatus.recent_feedback_rate counts corrections"
     )
 
 
@@ -236,6 +239,8 @@ class LearnerSession:
         self, agent: PilotingAgent, task: Any, cfg: LearnerSettings, log: Any = None
     ) -> None:
         """`log(line)` hears what a person should know (exploration ending)."""
+        if cfg.feedback_window < 1:
+            raise ValueError(f"feedback_window must be 1 or more ticks, not {cfg.feedback_window}")
         self.log_line = log or (lambda line: None)
         self.agent = agent
         self.task = task
@@ -249,6 +254,12 @@ class LearnerSession:
         self.paused = False
         self._held: tuple[Any, Any] | None = None
         self.end_requested = False
+        self._recent: deque[bool] = deque(maxlen=cfg.feedback_window)
+        self._next: np.ndarray | None = None
+        self.predicted: np.ndarray | None = None
+        """f's prediction, made at the episode's previous tick, of the state just ticked."""
+        self.last_path: np.ndarray | None = None
+        """o over the episode that ended last, (T, obs_dim): its path, for a viewer."""
 
     def tick(self, s: np.ndarray, h: np.ndarray | None) -> Decision | None:
         """The decision for state `s`; None when the episode ends at `s` (call end())."""
@@ -265,15 +276,21 @@ class LearnerSession:
                 self.number, self.agent.mode, self.max_steps, self.task.reward,
                 self.task.success, metric,
             )  # fmt: skip
+        self.predicted, self._next = self._next, None
         if self.episode.observe(s) or self.end_requested:
             return None
         decision = self.agent.act(s, h)
         self.episode.act(s, decision.corrected)
+        self._recent.append(decision.corrected)
+        self._next = self.agent.predict_next(s, decision.action)
         return decision
 
     def end(self) -> EpisodeRecord:
         """Close the episode: log it, save the models, count it."""
         record = self.episode.record()
+        if self.episode.observations:
+            observed = list(self.agent.spec.observed)
+            self.last_path = np.stack(self.episode.observations)[:, observed]
         self.log.append(record)
         self.agent.end_episode()
         self.end_requested = False
@@ -281,6 +298,7 @@ class LearnerSession:
         if not ok:
             self.log_line(message)
         self.episode = None
+        self._next = None  # the next episode starts from a reset, not from f's prediction
         self.number += 1
         return record
 
@@ -360,6 +378,7 @@ class LearnerSession:
             "step": self.agent.steps,
             "episode_return": ep.episode_return if ep else 0.0,
             "feedback_rate": ep.feedback_rate if ep else 0.0,
+            "recent_feedback_rate": float(np.mean(self._recent)) if self._recent else 0.0,
             "fdm_loss": self.agent.fdm_loss,
             "policy_loss": self.agent.policy_loss,
             "rejected": rejected,

@@ -58,6 +58,11 @@ def declared_parameters(spec: NodeSpec) -> set[str]:
         from taspl_core.method.settings import setting_names
 
         return setting_names(RecorderSettings())
+    if spec.executable == "viewer_bridge":
+        from taspl_core.graph.foxglove_relay import ViewerBridgeSettings
+        from taspl_core.method.settings import setting_names
+
+        return setting_names(ViewerBridgeSettings())
     if spec.executable == "cartesian_controller":
         from taspl_core.method.settings import setting_names
         from taspl_core.robot.step_gate import ControllerSettings

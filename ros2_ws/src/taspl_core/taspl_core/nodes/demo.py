@@ -7,7 +7,8 @@ Phases, each a run of the whole graph in lockstep: car balancing (explore,
 teach with the oracle, execute), the push and pivot-moved variants (pi_o
 reused, only f relearned, no corrections), then object pulling taught and
 reused with a longer string. The report folder gets the figures, a
-summary.md of them, the bags and the checkpoints.
+summary.md of them (and summary.html, the same as one page), the bags and the checkpoints.
+To watch a phase live, give --viewer-bridge and open ws://127.0.0.1:8765 in Foxglove.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from taspl_core.graph.demo_story import Phase, phase_dirs, phases, run_phase
 from taspl_core.graph.report import (
     describe,
     episode_paths,
+    html_page,
     learning_curve,
     puck_paths,
     variant_returns,
@@ -31,6 +33,11 @@ from taspl_core.nodes.bringup import executable_path, share_dir
 from taspl_core.robot.task_registry import make_task
 
 EVAL = 10
+WATCH_HINT = (
+    "To watch the phases live: demo --viewer-bridge ..., then in Foxglove Open connection >"
+    " Foxglove WebSocket > ws://127.0.0.1:8765, with the layout"
+    " share/taspl_core/foxglove/taspl_layout.json (docs/viewer.md)"
+)
 """Episodes of a reuse phase that are evaluated: its last ones, after f has been relearned."""
 
 
@@ -54,6 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)"
     )
+    parser.add_argument(
+        "--viewer-bridge",
+        action="store_true",
+        help="serve each phase live to Foxglove at ws://127.0.0.1:8765 (viewer_bridge)",
+    )
     args = parser.parse_args(argv)
     report = args.out
     report.mkdir(parents=True, exist_ok=True)
@@ -63,7 +75,9 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.monotonic()
     results: dict[str, list[dict[str, str]]] = {}
-    plan = phases(0.25 if args.quick else 1.0, args.teacher, args.viewer)
+    plan = phases(0.25 if args.quick else 1.0, args.teacher, args.viewer, args.viewer_bridge)
+    if not args.viewer_bridge:
+        print(WATCH_HINT, flush=True)
     for i, phase in enumerate(plan, 1):
         print(f"\n== phase {i}/{len(plan)}: {phase.title}", flush=True)
         rate = make_task(phase.options.task).control_rate
@@ -74,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = write_summary(report, plan, results, figures, time.monotonic() - start)
     print(f"\nReport: {report.resolve()}")
     print(f"  {summary.name}: what each phase did, with the numbers")
+    print("  summary.html: the same with the figures, one page for a browser")
     for fig in figures:
         print(f"  {fig.name}")
     print("  bags/, checkpoints/: the recorded runs and the models (retrain, bag_info read them)")
@@ -159,6 +174,8 @@ def write_summary(
         lines += [f"![{fig.stem}]({fig.name})", ""]
     path = report / "summary.md"
     path.write_text("\n".join(lines) + "\n")
+    page = html_page(path.read_text(), report, "TaSPL-ROS demo report")
+    (report / "summary.html").write_text(page)
     return path
 
 

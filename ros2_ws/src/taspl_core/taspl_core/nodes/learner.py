@@ -2,8 +2,9 @@
 
 Each TaskState on /taspl/state is one control tick, acted on with the teacher's
 Correction stamped like it (lockstep; up to teacher_timeout) or the freshest one
-(real time). Publishes the step on /taspl/step, o_des on /taspl/desired and
-LearnerStatus on /taspl/status, then updates pi_o (PilotingAgent.act, then learn).
+(real time). Publishes the step on /taspl/step, o_des on /taspl/desired, LearnerStatus
+on /taspl/status and, for a viewer, f's prediction and the paths of o (learner_views),
+then updates pi_o (PilotingAgent.act, then learn).
 Episodes end by time or goal; each is logged to <checkpoint_dir>/episodes.csv
 and the models saved there (as new versions: a loaded file is never written).
 
@@ -27,6 +28,7 @@ from taspl_core.method.settings import AgentConfig, from_flat
 from taspl_core.nodes import qos
 from taspl_core.nodes.episode_reset import EpisodeStarter
 from taspl_core.nodes.learner_services import SessionServices
+from taspl_core.nodes.learner_views import LearnerViews
 from taspl_core.nodes.node_main import declare_settings, spin_node
 from taspl_core.robot.task_registry import make_task
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
@@ -57,9 +59,6 @@ class Learner(Node):
         self._late = self.create_timer(cfg.teacher_timeout, self._teacher_late, clock=self._wall)
         self._late.cancel()  # armed while a lockstep state waits for its correction
         self._match = session.CorrectionMatch(cfg)
-        names = [spec.state_names[i] for i in spec.observed]
-        units = [spec.state_units[i] for i in spec.observed] if spec.state_units else []
-        self._desired_fields = {"names": names, "units": units, "observed": list(range(len(names)))}
 
         # Lockstep states are TRANSIENT_LOCAL (one published before this node matched is still
         # delivered); corrections stay volatile, so every teacher can connect.
@@ -72,9 +71,9 @@ class Learner(Node):
         self.applied_pub = self.create_publisher(
             Correction, "/taspl/correction_applied", qos.RELIABLE
         )
-        self.desired_pub = self.create_publisher(TaskState, "/taspl/desired", qos.RELIABLE)
         self.status_pub = self.create_publisher(LearnerStatus, "/taspl/status", qos.RELIABLE)
-        self._recorded = (self.desired_pub, self.status_pub, self.applied_pub)
+        self.views = LearnerViews(self, self.task)
+        self._recorded = (self.views.desired_pub, self.status_pub, self.applied_pub)
         self.session_services = SessionServices(self)
         self.starter = EpisodeStarter(self, cfg.reset_service, self._wall, self._on_state)
         ready, *warnings = self.session.describe(cfg.lockstep)
@@ -144,6 +143,7 @@ class Learner(Node):
         h = None if correction is None else np.asarray(correction.h, dtype=float)
         decision = self.session.tick(np.asarray(msg.s, dtype=float), h)
         if decision is None:
+            self.views.prediction(msg.header, self.session.predicted)
             return self.end_episode()
         if decision.corrected:
             self.applied_pub.publish(
@@ -153,14 +153,15 @@ class Learner(Node):
         cmd.delta.x, cmd.delta.y, cmd.delta.z = (
             float(v) for v in self.task.actions[decision.action]
         )
-        self.step_pub.publish(cmd)
-        o_des = [float(v) for v in decision.o_des]
-        self.desired_pub.publish(TaskState(header=msg.header, s=o_des, **self._desired_fields))
+        self.step_pub.publish(cmd)  # first: the rest is not on the robot's path
+        self.views.prediction(msg.header, self.session.predicted)
+        self.views.desired(msg.header, decision.o_des)
         self.agent.learn()
         self.publish_status(msg.header)
 
     def end_episode(self) -> None:
         self.get_logger().info(session.summary(self.session.end()))
+        self.views.episode_path(self.session.last_path)
         self.publish_status(None)
         if self.session.finished:
             self.get_logger().info(f"{self.cfg.max_episodes} episodes done; stopping")

@@ -12,3 +12,8 @@ LOCKSTEP = QoSProfile(
 published before a reader matched is still delivered, or the loop would wait forever."""
 SENSOR = qos_profile_sensor_data
 """Streams where only the newest sample matters (mocap and joint states in real time, joy)."""
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+"""What is published once and holds (the task's reference path): a viewer that connects
+later still gets it."""

@@ -1,0 +1,64 @@
+"""What the learner publishes for a person watching (docs/viewer.md) rather than for the
+loop: o_des on /taspl/desired, f's prediction of each state on /taspl/prediction, each
+episode's path of o on /taspl/observed_path and the task's reference path, latched, on
+/taspl/reference_path."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from std_msgs.msg import Header
+
+from taspl_core.nodes import qos
+from taspl_msgs.msg import TaskState
+
+O_PLANE = "taspl_o"
+"""The frame of paths in the plane of o's first two dims (the puck's x_p, y_p; the car's
+x, xdot): the reference and each episode's path, drawn together in Foxglove's 3D panel."""
+
+
+def o_plane_path(points: np.ndarray, stamp: Any) -> Path:
+    path = Path(header=Header(stamp=stamp, frame_id=O_PLANE))
+    for x, y, *_ in np.asarray(points, dtype=float):
+        pose = PoseStamped(header=path.header)
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        path.poses.append(pose)
+    return path
+
+
+class LearnerViews:
+    def __init__(self, node: Node, task: Any) -> None:
+        spec = task.spec
+        self.node = node
+        self.desired_pub = node.create_publisher(TaskState, "/taspl/desired", qos.RELIABLE)
+        self.prediction_pub = node.create_publisher(TaskState, "/taspl/prediction", qos.RELIABLE)
+        self.path_pub = node.create_publisher(Path, "/taspl/observed_path", qos.RELIABLE)
+        self._fields = {
+            "names": list(spec.state_names),
+            "units": list(spec.state_units or []),
+            "observed": list(spec.observed),
+        }
+        names = [spec.state_names[i] for i in spec.observed]
+        units = [spec.state_units[i] for i in spec.observed] if spec.state_units else []
+        self._o_fields = {"names": names, "units": units, "observed": list(range(len(names)))}
+        if (reference := getattr(task, "reference", None)) is not None:
+            latched = node.create_publisher(Path, "/taspl/reference_path", qos.LATCHED)
+            latched.publish(o_plane_path(reference.points, node.get_clock().now().to_msg()))
+
+    def desired(self, header: Any, o_des: np.ndarray) -> None:
+        o = [float(v) for v in o_des]
+        self.desired_pub.publish(TaskState(header=header, s=o, **self._o_fields))
+
+    def prediction(self, header: Any, predicted: np.ndarray | None) -> None:
+        """f's prediction of the state stamped `header`, made a tick before (if any)."""
+        if predicted is not None:
+            s_hat = [float(v) for v in predicted]
+            self.prediction_pub.publish(TaskState(header=header, s=s_hat, **self._fields))
+
+    def episode_path(self, points: np.ndarray | None) -> None:
+        if points is not None:
+            self.path_pub.publish(o_plane_path(points, self.node.get_clock().now().to_msg()))
