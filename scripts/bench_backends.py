@@ -36,8 +36,11 @@ def ray_start_and_stop(jobs: int) -> tuple[float, float]:
 
 
 def main(extra: list[str]) -> int:
-    jobs = int(extra[extra.index("--jobs") + 1]) if "--jobs" in extra else 2
-    grid = GRID + [a for a in extra if a not in ("--jobs", str(jobs))] + ["--jobs", str(jobs)]
+    jobs = 2
+    if "--jobs" in extra:
+        at = extra.index("--jobs")
+        jobs, extra = int(extra[at + 1]), extra[:at] + extra[at + 2 :]
+    grid = [*GRID, *extra, "--jobs", str(jobs)]
     with tempfile.TemporaryDirectory() as tmp:
         walls = {
             b: timed_bench([*grid, "--backend", b, "--out", f"{tmp}/{b}"]) for b in ("local", "ray")

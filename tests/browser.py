@@ -9,6 +9,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -76,13 +77,13 @@ def rendered_images(page: Path, timeout: float = 30.0) -> list[dict]:
     """Open `page` in headless Chromium; each <img> as loaded: alt, complete, natural
     width and height (0 when it did not decode), width shown on the page."""
     chromium = need_chromium()
-    with tempfile.TemporaryDirectory() as profile:
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen(
             [
                 chromium, "--headless=new", "--no-sandbox", "--disable-gpu",
                 "--remote-debugging-port=0", f"--user-data-dir={profile}", "about:blank",
             ],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
         )  # fmt: skip
         try:
             for line in proc.stderr:
@@ -92,6 +93,6 @@ def rendered_images(page: Path, timeout: float = 30.0) -> list[dict]:
                 raise RuntimeError(f"Chromium exited ({proc.wait()}) without its DevTools")
             threading.Thread(target=proc.stderr.read, daemon=True).start()  # never blocks it
             return asyncio.run(_images(match.group(1), page.resolve().as_uri(), timeout))
-        finally:
-            proc.kill()
+        finally:  # Chromium and its renderer and GPU processes, all of its group
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(10)

@@ -172,6 +172,7 @@ def test_a_viewer_gets_fs_prediction_of_each_state_the_recent_feedback_rate_and_
     expected = None
     for s, h in zip(states, corrected, strict=True):
         decision = run.tick(s, h)
+        run.foresee()
         if expected is None:
             assert run.predicted is None  # the episode's first state: nothing predicted it
         else:

@@ -51,19 +51,21 @@ BAD_INPUT = [
 
 
 async def misbehave(url: str) -> None:
-    """Each bad input on a connection of its own (the server may drop the sender), then a
-    flood of subscriptions."""
+    """A flood of subscriptions and a topic only it watches, left after a second; then
+    each bad input on a connection of its own (the server may drop the sender)."""
+    async with FoxgloveClient(url) as flood:
+        await flood.wait_for_channels({"/taspl/state", "/taspl/desired"}, timeout=30)
+        await flood.subscribe(["/taspl/desired"])
+        await flood.receive_for(0.5)
+        state_id = flood.channels["/taspl/state"]["id"]
+        subs = [{"id": i, "channelId": state_id} for i in range(10, 5010)]
+        await flood.send_json({"op": "subscribe", "subscriptions": subs})
+        await flood.receive_for(1.0)
     for frame in BAD_INPUT:
         async with FoxgloveClient(url) as bad:
             await bad.wait_for_channels({"/taspl/state"}, timeout=30)
             await bad.send_json(frame)
             await bad.receive_for(0.3)
-    async with FoxgloveClient(url) as flood:
-        await flood.wait_for_channels({"/taspl/state"}, timeout=30)
-        state_id = flood.channels["/taspl/state"]["id"]
-        subs = [{"id": i, "channelId": state_id} for i in range(5000)]
-        await flood.send_json({"op": "subscribe", "subscriptions": subs})
-        await flood.receive_for(1.0)
 
 
 async def watch(url: str, bringup) -> FoxgloveClient:
@@ -99,6 +101,12 @@ def test_a_foxglove_client_decodes_the_live_graph_and_a_bad_one_stops_nothing(gr
         url = URL.search(bringup.wait_for_log("serving the graph to Foxglove", 60)).group(1)
         client = asyncio.run(asyncio.wait_for(watch(url, bringup), 240))
         assert bringup.popen.wait(30) == 0, bringup.log()[-4000:]
+    log = bringup.log()
+    assert "Invalid message from" in log and "subscribe to unknown channel: 99999" in log
+    for topic in WATCHED:  # taken off DDS while watched
+        assert f"streaming {topic}: a viewer subscribed" in log
+    # and no longer once its only viewer left
+    assert "not streaming /taspl/desired: no viewer subscribes" in log
 
     assert client.server_info["name"] == "taspl viewer_bridge"
     channels = client.channels

@@ -103,25 +103,35 @@ def test_ray_and_the_local_pool_give_the_same_summary_byte_for_byte(tmp_path) ->
 @pytest.mark.learning
 @pytest.mark.parametrize("backend", ["local", "ray"])
 def test_a_failing_run_is_retried_and_reported_and_resume_runs_only_it(tmp_path, backend) -> None:
-    out = tmp_path / "out"
-    grid = [*GRID, "--seeds", "3", "--jobs", "2", "--backend", backend, "--out", str(out)]
-    broken = bench(*grid, env=faulty_env(tmp_path, raise_seed=0, lose_seed=1))
+    out, ref = tmp_path / "out", tmp_path / "unbroken"
+    grid = [*GRID, "--seeds", "3", "--jobs", "2", "--backend", backend]
+    if backend == "local":  # an unbroken grid to compare with, and a stale result of seed 0
+        assert bench(*grid, "--out", str(ref)).returncode == 0
+        (out / "runs").mkdir(parents=True)
+        for stale in (ref / "runs").glob("*_s0-*.json"):
+            (out / "runs" / stale.name).write_bytes(stale.read_bytes())
+    broken = bench(*grid, "--out", str(out), env=faulty_env(tmp_path, raise_seed=0, lose_seed=1))
     assert broken.returncode == 1, broken.stderr
     told = broken.stderr
     assert "run piloting CartPole-v1 --fdm offline seed 0 failed (RuntimeError: injected" in told
     assert "seed 0 failed 2 times (RuntimeError: injected fault in seed 0); left out" in told
     assert "seed 1 failed (" in told and "retrying it" in told  # its worker was lost once
     assert "1 of 3 runs failed" in told and "--resume" in told
-    assert sorted(rows_by_seed(out)) == ["1", "2"]  # the rest of the grid completed
+    assert sorted(rows_by_seed(out)) == ["1", "2"]  # the rest; no earlier run's seed 0
+    for stale in (out / "runs").glob("*_s0-*.json"):
+        stale.unlink()
     kept = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
     assert len(kept) == 2
 
-    resumed = bench(*grid[:-2], "--resume", str(out))  # no faults now
+    resumed = bench(*grid, "--resume", str(out))  # no faults now
     assert resumed.returncode == 0, resumed.stderr
     assert "2 of 3 runs already in" in resumed.stdout
     after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
     assert len(after) == 3 and all(after[name] == t for name, t in kept.items())
     assert sorted(rows_by_seed(out)) == ["0", "1", "2"]
+    if backend == "local":  # the resumed grid wrote what the unbroken one did
+        for name in ("summary.csv", "table.md"):
+            assert (out / name).read_bytes() == (ref / name).read_bytes(), name
 
 
 @pytest.mark.learning
@@ -164,3 +174,10 @@ def test_bad_backend_flags_say_what_to_give(args, message, capsys) -> None:
     with pytest.raises(SystemExit) as stopped:
         main([*GRID, *args, *out])
     assert stopped.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_ray_cluster_that_cannot_be_reached_is_one_line(tmp_path, capsys) -> None:
+    rc = main([*GRID, "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path)])
+    told = capsys.readouterr().err
+    assert rc == 2 and "bench: cannot reach the Ray cluster at 127.0.0.1:1" in told, told
+    assert not list(tmp_path.glob("runs/*.json"))

@@ -15,8 +15,10 @@ import json
 import multiprocessing as mp
 import os
 import signal
+import socket
 from collections import deque
 from collections.abc import Callable, Hashable, Iterator
+from contextlib import suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -111,12 +113,23 @@ class ProcessPool:
         self._workers.append(worker)
         return worker
 
+    def _drop(self, worker: _Worker) -> None:
+        worker.process.join(timeout=1)
+        worker.conn.close()
+        self._workers.remove(worker)
+
     def _dispatch(self) -> None:
         idle = [w for w in self._workers if w.handle is None]
         while self._queue and (idle or len(self._workers) < self._jobs):
             worker = idle.pop() if idle else self._start_worker()
-            worker.handle, spec = self._queue.popleft()
-            worker.conn.send((worker.handle, spec))
+            handle, spec = self._queue.popleft()
+            try:
+                worker.conn.send((handle, spec))
+            except OSError:  # it died while idle (killed, out of memory): a new one takes it
+                self._queue.appendleft((handle, spec))
+                self._drop(worker)
+                continue
+            worker.handle = handle
 
     def submit(self, spec: RunSpec) -> Hashable:
         self._count += 1
@@ -142,8 +155,7 @@ class ProcessPool:
                 self._done[worker.handle] = WorkerLost(
                     f"its worker (pid {worker.process.pid}) exited with {worker.process.exitcode}"
                 )
-                worker.conn.close()
-                self._workers.remove(worker)
+                self._drop(worker)
         self._dispatch()
 
     def wait_one(self, handles: list[Hashable]) -> tuple[Hashable, RunOutput | BaseException]:
@@ -154,13 +166,24 @@ class ProcessPool:
     def close(self) -> None:
         for worker in self._workers:
             if worker.handle is None:
-                worker.conn.send(None)
+                with suppress(OSError):  # one that died idle needs no goodbye
+                    worker.conn.send(None)
             else:  # interrupted mid-run: its result is not wanted
                 worker.process.terminate()
         for worker in self._workers:
             worker.process.join(timeout=10)
             worker.conn.close()
         self._workers.clear()
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """HOST:PORT of a Ray head (also as ray://HOST:PORT); None for 'auto' and the like."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    return (host.strip("[]"), int(port)) if sep and host and port.isdigit() else None
+
+
+class BackendError(RuntimeError):
+    """A backend that cannot start (Ray not installed, its cluster unreachable): one line."""
 
 
 class RayTasks:
@@ -170,13 +193,25 @@ class RayTasks:
     def __init__(self, jobs: int, address: str | None) -> None:
         import logging
 
-        import ray
+        try:
+            import ray
+        except ImportError:
+            raise BackendError("--backend ray needs Ray: pip install -r requirements.txt") from None
 
         self._ray = ray
-        if address:
-            ray.init(address=address, logging_level=logging.WARNING)
-        else:
-            ray.init(num_cpus=jobs, include_dashboard=False, logging_level=logging.WARNING)
+        where = f"the Ray cluster at {address}" if address else f"a local Ray of {jobs} CPUs"
+        if address and (head := _host_port(address)):
+            try:  # Ray itself retries an unreachable head for minutes
+                socket.create_connection(head, timeout=5).close()
+            except OSError as exc:
+                raise BackendError(f"cannot reach {where}: {exc.strerror or exc}") from None
+        try:
+            if address:
+                ray.init(address=address, logging_level=logging.WARNING)
+            else:
+                ray.init(num_cpus=jobs, include_dashboard=False, logging_level=logging.WARNING)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise BackendError(f"cannot start {where}: {_one_line(exc)}") from None
         self._run = ray.remote(num_cpus=1, max_retries=0)(run)
 
     def submit(self, spec: RunSpec) -> Hashable:
@@ -205,7 +240,6 @@ def make_backend(name: str, jobs: int, address: str | None = None) -> Backend:
 class Failure:
     spec: RunSpec
     error: str
-    attempts: int
 
 
 def describe(spec: RunSpec) -> str:
@@ -233,15 +267,13 @@ def execute(
         if not isinstance(outcome, BaseException):
             yield spec, outcome
             continue
-        if isinstance(outcome, KeyboardInterrupt):
-            raise outcome
         error = _one_line(outcome)
         if attempt <= RETRIES:
             report(f"bench: run {describe(spec)} failed ({error}); retrying it")
             pending[backend.submit(spec)] = (spec, attempt + 1)
         else:
             report(f"bench: run {describe(spec)} failed {attempt} times ({error}); left out")
-            yield spec, Failure(spec, error, attempt)
+            yield spec, Failure(spec, error)
 
 
 class RunStore:

@@ -25,7 +25,15 @@ import yaml
 from tqdm import tqdm
 
 from taspl_core.bench import plots, table
-from taspl_core.bench.backends import BACKENDS, Failure, RunStore, describe, execute, make_backend
+from taspl_core.bench.backends import (
+    BACKENDS,
+    BackendError,
+    Failure,
+    RunStore,
+    describe,
+    execute,
+    make_backend,
+)
 from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant
 from taspl_core.envs.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
 from taspl_core.method.dynamics import FDM_STRATEGIES
@@ -223,6 +231,38 @@ def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         p.error("--jobs takes 1 or more")
 
 
+def run_grid(
+    args: argparse.Namespace, specs: list[RunSpec], store: RunStore
+) -> tuple[list[RunSpec], list[Failure]]:
+    """Run the specs DIR/runs lacks (every spec, without --resume), storing each as it
+    finishes; the specs whose stored output belongs in the outputs, and the failures."""
+    stored = [s for s in specs if args.resume and store.load(s) is not None]
+    todo = [s for s in specs if s not in stored]
+    if args.resume:
+        print(f"bench: {len(stored)} of {len(specs)} runs already in {store.dir}")
+    failures: list[Failure] = []
+    if not todo:
+        return stored, failures
+    bar = tqdm(total=len(specs), initial=len(stored), desc="bench runs", unit="run")
+    try:
+        backend = make_backend(args.backend, min(args.jobs, len(todo)), args.address)
+    except BackendError:
+        bar.close()
+        raise
+    try:
+        for spec, outcome in execute(todo, backend, lambda line: bar.write(line, file=sys.stderr)):
+            if isinstance(outcome, Failure):
+                failures.append(outcome)
+            else:
+                store.save(spec, outcome)
+                stored.append(spec)
+            bar.update(1)
+    finally:
+        backend.close()
+        bar.close()
+    return stored, failures
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -240,29 +280,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench: cannot write to --out {args.out}: {err.strerror or err}", file=sys.stderr)
         return 2
     store = RunStore(args.out)
-    todo = [s for s in specs if not (args.resume and store.load(s))]
-    if args.resume:
-        print(f"bench: {len(specs) - len(todo)} of {len(specs)} runs already in {store.dir}")
-    failures: list[Failure] = []
-    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="bench runs", unit="run")
-    backend = make_backend(args.backend, max(1, min(args.jobs, len(todo))), args.address)
     try:
-        for spec, outcome in execute(todo, backend, lambda line: bar.write(line, file=sys.stderr)):
-            if isinstance(outcome, Failure):
-                failures.append(outcome)
-            else:
-                store.save(spec, outcome)
-            bar.update(1)
+        kept, failures = run_grid(args, specs, store)
     except KeyboardInterrupt:
-        bar.close()
         print(f"bench: interrupted; finished runs are in {store.dir}, and "
               f"`bench ... --resume {args.out}` runs the rest", file=sys.stderr)  # fmt: skip
         return 130
-    finally:
-        backend.close()
-    bar.close()
+    except BackendError as err:
+        print(f"bench: {err}", file=sys.stderr)
+        return 2
     # every output from the stored runs: a resumed grid writes what an unbroken one does
-    outputs = [o for s in specs if (o := store.load(s)) is not None]
+    outputs = [o for s in kept if (o := store.load(s)) is not None]
     write_outputs(
         args.out, [r for o in outputs for r in o.rows], [c for o in outputs for c in o.curves]
     )

@@ -33,12 +33,12 @@ from taspl_core.nodes.bringup import executable_path, share_dir
 from taspl_core.robot.task_registry import make_task
 
 EVAL = 10
+"""Episodes of a reuse phase that are evaluated: its last ones, after f has been relearned."""
 WATCH_HINT = (
     "To watch the phases live: demo --viewer-bridge ..., then in Foxglove Open connection >"
     " Foxglove WebSocket > ws://127.0.0.1:8765, with the layout"
     " share/taspl_core/foxglove/taspl_layout.json (docs/viewer.md)"
 )
-"""Episodes of a reuse phase that are evaluated: its last ones, after f has been relearned."""
 
 
 def _log(line: str) -> None:

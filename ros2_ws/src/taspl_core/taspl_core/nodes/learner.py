@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Header
 
 from taspl_core.method import learner_session as session
 from taspl_core.method.settings import AgentConfig, from_flat
@@ -73,7 +74,7 @@ class Learner(Node):
         )
         self.status_pub = self.create_publisher(LearnerStatus, "/taspl/status", qos.RELIABLE)
         self.views = LearnerViews(self, self.task)
-        self._recorded = (self.views.desired_pub, self.status_pub, self.applied_pub)
+        self._recorded = (*self.views.per_tick, self.status_pub, self.applied_pub)
         self.session_services = SessionServices(self)
         self.starter = EpisodeStarter(self, cfg.reset_service, self._wall, self._on_state)
         ready, *warnings = self.session.describe(cfg.lockstep)
@@ -154,6 +155,7 @@ class Learner(Node):
             float(v) for v in self.task.actions[decision.action]
         )
         self.step_pub.publish(cmd)  # first: the rest is not on the robot's path
+        self.session.foresee()
         self.views.prediction(msg.header, self.session.predicted)
         self.views.desired(msg.header, decision.o_des)
         self.agent.learn()
@@ -176,8 +178,9 @@ class Learner(Node):
 
     def publish_status(self, header) -> None:
         status = LearnerStatus(**self.session.status(self.rejected))
-        if header is not None:
-            status.header = header
+        status.header = (
+            header if header is not None else Header(stamp=self.get_clock().now().to_msg())
+        )
         self.status_pub.publish(status)
 
     def close(self) -> None:

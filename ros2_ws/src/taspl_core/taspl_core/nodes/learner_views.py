@@ -37,6 +37,8 @@ class LearnerViews:
         self.desired_pub = node.create_publisher(TaskState, "/taspl/desired", qos.RELIABLE)
         self.prediction_pub = node.create_publisher(TaskState, "/taspl/prediction", qos.RELIABLE)
         self.path_pub = node.create_publisher(Path, "/taspl/observed_path", qos.RELIABLE)
+        self.per_tick = (self.desired_pub, self.prediction_pub)
+        """What a lockstep start waits for the recorder to read (wait_for_recorder)."""
         self._fields = {
             "names": list(spec.state_names),
             "units": list(spec.state_units or []),

@@ -73,7 +73,10 @@ class TopicFollower:
     ) -> None:
         self.node, self._knows, self._open = node, knows, open_topic
         self.depth = depth
-        self._exclude = re.compile(exclude) if exclude else None
+        try:
+            self._exclude = re.compile(exclude) if exclude else None
+        except re.error as exc:
+            raise ValueError(f"exclude {exclude!r} is not a regular expression: {exc}") from None
         self.found: dict[str, tuple[str, list[QoSProfile]]] = {}
         """Each topic told to open_topic: its type and the QoS its publishers offered."""
         self.followed: dict[str, Subscription] = {}
