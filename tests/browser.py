@@ -62,12 +62,15 @@ async def _images(url: str, page: str, timeout: float) -> list[dict]:
         session = attached["sessionId"]
         loop = asyncio.get_running_loop()
         end = loop.time() + timeout
-        while True:
+        loaded = f"location.href === {json.dumps(page)} && document.readyState === 'complete'"
+        while True:  # the new target shows about:blank, complete, before it navigates
             state = await tools.call(
-                "Runtime.evaluate", session, expression="document.readyState", returnByValue=True
+                "Runtime.evaluate", session, expression=loaded, returnByValue=True
             )
-            if state["result"]["value"] == "complete" or loop.time() > end:
+            if state["result"]["value"] is True:
                 break
+            if loop.time() > end:
+                raise TimeoutError(f"Chromium did not load {page} within {timeout} s")
             await asyncio.sleep(0.1)
         found = await tools.call("Runtime.evaluate", session, expression=IMAGES, returnByValue=True)
         return found["result"]["value"]
