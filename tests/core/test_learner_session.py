@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -59,15 +60,25 @@ def test_a_fresh_correction_is_used_once_and_only_while_fresh() -> None:
     assert fresh.take(now=1.5) is None
 
 
+def readers_of(by_topic: dict[str, list[str]]):
+    """rclpy's get_subscriptions_info_by_topic, as far as missing_peers reads it."""
+    return lambda topic: [SimpleNamespace(node_name=n) for n in by_topic.get(topic, [])]
+
+
 def test_start_up_waits_for_whoever_the_settings_say() -> None:
     cfg = session.LearnerSettings(wait_for_teacher=True, wait_for_recorder=True)
-    missing = session.missing_peers(cfg, step_readers=1, unread=["/taspl/status"], teachers=0)
-    assert missing == [
-        "the controller and the recorder reading /taspl/step",
+    viewer = readers_of({"/taspl/step": ["viewer_bridge"], "/taspl/status": ["viewer_bridge"]})
+    assert session.missing_peers(cfg, viewer, ["/taspl/status"], teachers=0) == [
+        "cartesian_controller and recorder reading /taspl/step",  # a viewer reads; not enough
         "the recorder reading /taspl/status",
         "a teacher writing /taspl/correction",
     ]
-    assert session.missing_peers(session.LearnerSettings(), 1, ["/taspl/status"], 0) == []
+    recorder = readers_of({"/taspl/step": ["recorder"], "/taspl/status": ["recorder"]})
+    assert session.missing_peers(cfg, recorder, ["/taspl/status"], 1) == [
+        "cartesian_controller reading /taspl/step"
+    ]
+    ready = readers_of({"/taspl/step": ["viewer_bridge", "cartesian_controller"]})
+    assert session.missing_peers(session.LearnerSettings(), ready, ["/taspl/status"], 0) == []
 
 
 class ToyTask:

@@ -9,6 +9,7 @@ episode ends and what is logged and saved then.
 from __future__ import annotations
 
 from collections import OrderedDict, deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,11 @@ class LearnerSettings:
     reset_service: str = setting("/sim/reset", "ResetEpisode service of the simulator ('': none)")
     reset_dynamics_on_relearn: bool = setting(
         False, "relearn_dynamics starts f from scratch instead of from the current model"
+    )
+    step_reader: str = setting(
+        "cartesian_controller",
+        "lockstep: the node that must read /taspl/step before the first episode (a viewer"
+        " or an echo of the topic does not count)",
     )
     feedback_window: int = setting(
         50, "ticks over which LearnerStatus.recent_feedback_rate counts corrections"
@@ -144,17 +150,31 @@ class LockstepPairing:
         return self._pending is not None
 
 
+RECORDER = "recorder"
+"""The recorder's node name, as bringup and the launch file start it."""
+
+
 def missing_peers(
-    cfg: LearnerSettings, step_readers: int, unread: list[str], teachers: int
+    cfg: LearnerSettings,
+    readers: Callable[[str], list[Any]],
+    recorded: list[str],
+    teachers: int,
 ) -> list[str]:
     """Lockstep start-up: who must still match before the first episode, so that no step
-    is lost (`unread`: the learner's other topics no recorder reads yet)."""
+    is lost. `readers(topic)`: its subscriptions' endpoint infos (rclpy's
+    get_subscriptions_info_by_topic), judged by node name: another reader of /taspl/step,
+    a viewer, must not start the loop before the controller is there; `recorded`: the
+    learner's other topics, which the recorder must read where it is waited for."""
+
+    def names(topic: str) -> set[str]:
+        return {info.node_name for info in readers(topic)}
+
     missing = []
-    if step_readers < 1 + cfg.wait_for_recorder:
-        who = "the controller and the recorder" if cfg.wait_for_recorder else "the controller"
-        missing.append(f"{who} reading /taspl/step")
+    needed = [cfg.step_reader] + [RECORDER] * cfg.wait_for_recorder
+    if lacking := [name for name in needed if name not in names("/taspl/step")]:
+        missing.append(f"{' and '.join(lacking)} reading /taspl/step")
     if cfg.wait_for_recorder:
-        missing += [f"the recorder reading {topic}" for topic in unread]
+        missing += [f"the recorder reading {t}" for t in recorded if RECORDER not in names(t)]
     if cfg.wait_for_teacher and teachers == 0:
         missing.append("a teacher writing /taspl/correction")
     return missing

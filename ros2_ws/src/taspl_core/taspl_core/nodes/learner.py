@@ -87,12 +87,12 @@ class Learner(Node):
             self._request_reset()
 
     def _missing(self) -> list[str]:
-        """Lockstep start-up: who must match before the first episode (the controller
-        reading /taspl/step; with them waited for, a teacher and the recorder)."""
-        unread = [p.topic_name for p in self._recorded if p.get_subscription_count() == 0]
-        readers = self.step_pub.get_subscription_count()
+        """Lockstep start-up: who must match before the first episode, by node name."""
+        recorded = [p.topic_name for p in self._recorded]
         teachers = self.correction_sub.get_publisher_count()
-        return session.missing_peers(self.cfg, readers, unread, teachers)
+        return session.missing_peers(
+            self.cfg, self.get_subscriptions_info_by_topic, recorded, teachers
+        )
 
     def _reject(self, what: str) -> None:
         self.rejected += 1
