@@ -179,6 +179,14 @@ class RosGraph:
         logs = "\n".join(f"--- {p.name}:\n{p.log()[-3000:]}" for p in self.processes)
         raise TimeoutError(f"no {what} within {timeout}s\n{logs}")
 
+    def call(self, srv_type: type, name: str, request: Any, timeout: float = 20.0) -> Any:
+        """Call service `name` from the probe node; its response."""
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
+        future = client.call_async(request)
+        self.wait_until(future.done, timeout, f"reply of {name}")
+        return future.result()
+
     def shutdown(self) -> None:
         for proc in reversed(self.processes):
             proc.stop()

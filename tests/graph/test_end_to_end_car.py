@@ -51,7 +51,7 @@ def evaluate(graph, checkpoint_dir: Path, *flags: str) -> list[dict[str, str]]:
         graph,
         checkpoint_dir,
         *("--task", "car_balance", "--teacher", "none", "--mode", "execute", "--load", "both"),
-        *("--explore-steps", "0", "--episodes", str(EVAL_EPISODES), *flags),
+        *("--episodes", str(EVAL_EPISODES), *flags),
     )
 
 

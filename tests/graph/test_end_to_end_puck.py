@@ -51,7 +51,7 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
         graph,
         online,
         *("--task", "object_pulling", "--teacher", "none", "--mode", "execute", "--load", "both"),
-        *("--explore-steps", "0", "--episodes", str(EVAL)),
+        *("--episodes", str(EVAL)),
     )
     assert mean_hausdorff(executed) < HAUSDORFF_BOUND_M, executed
 
@@ -69,6 +69,6 @@ def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> N
         graph,
         tmp_path / "long_string",
         *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
-        *("--mode", "execute", "--load", "both", "--explore-steps", "0", "--episodes", str(EVAL)),
+        *("--mode", "execute", "--load", "both", "--episodes", str(EVAL)),
     )
     assert mean_hausdorff(long_string) < HAUSDORFF_BOUND_M, long_string

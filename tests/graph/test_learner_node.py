@@ -37,14 +37,6 @@ def correction(sec: int, h) -> Correction:
     return Correction(header=Header(stamp=Time(sec=sec)), h=list(h), source="test")
 
 
-def call(graph, srv_type, name: str, request, timeout: float = 20.0):
-    client = graph.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
-    future = client.call_async(request)
-    graph.wait_until(future.done, timeout, f"reply of {name}")
-    return future.result()
-
-
 def matched(graph, states, corrections) -> None:
     """The learner reads the test's states and corrections and publishes its steps."""
     graph.wait_for_subscribers(states)
@@ -78,7 +70,7 @@ def learner(graph, tmp_path: Path):
 def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_path: Path) -> None:
     states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
-    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    assert graph.call(Trigger, "/learner/next_episode", Trigger.Request()).success
     with (
         graph.subscription(StepCommand, "/taspl/step") as steps,
         graph.subscription(Correction, "/taspl/correction_applied") as applied,
@@ -115,9 +107,9 @@ def test_lockstep_tick_waits_for_the_matching_correction(graph, learner, tmp_pat
 def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner) -> None:
     states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
-    refused = call(graph, Trigger, "/learner/end_episode", Trigger.Request())
+    refused = graph.call(Trigger, "/learner/end_episode", Trigger.Request())
     assert not refused.success and "no episode" in refused.message
-    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    assert graph.call(Trigger, "/learner/next_episode", Trigger.Request()).success
     with (
         graph.subscription(StepCommand, "/taspl/step") as steps,
         graph.subscription(LearnerStatus, "/taspl/status") as status,
@@ -127,7 +119,7 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         corrections.publish(correction(30, [1, 0]))
         graph.wait_until(lambda: len(steps) == 1, 10, "the step of tick 30")
 
-        paused = call(graph, SetBool, "/learner/pause", SetBool.Request(data=True))
+        paused = graph.call(SetBool, "/learner/pause", SetBool.Request(data=True))
         assert paused.success and paused.message == "paused"
         graph.wait_until(lambda: status and status[-1].paused, 10, "LearnerStatus.paused")
         states.publish(state(31))
@@ -136,7 +128,7 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         time.sleep(0.3)
         assert len(steps) == 1, "stepped while paused"
 
-        resumed = call(graph, SetBool, "/learner/pause", SetBool.Request(data=False))
+        resumed = graph.call(SetBool, "/learner/pause", SetBool.Request(data=False))
         assert resumed.success and resumed.message == "resumed"
         graph.wait_until(lambda: len(steps) == 2, 10, "the held tick 31, acted on at resume")
         assert steps[1].header.stamp.sec == 31
@@ -145,7 +137,7 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
 
         # The end comes with the next state, as by time: no step of this episode lands in
         # the next one.
-        ended = call(graph, Trigger, "/learner/end_episode", Trigger.Request())
+        ended = graph.call(Trigger, "/learner/end_episode", Trigger.Request())
         assert ended.success and "episode 0 ends at the next state" in ended.message
         time.sleep(0.3)
         assert status[-1].episode == 0
@@ -159,7 +151,7 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
 def test_bad_input_is_rejected_and_counted(graph, learner) -> None:
     states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
-    call(graph, Trigger, "/learner/next_episode", Trigger.Request())
+    graph.call(Trigger, "/learner/next_episode", Trigger.Request())
     with (
         graph.subscription(StepCommand, "/taspl/step") as steps,
         graph.subscription(LearnerStatus, "/taspl/status") as status,
@@ -181,26 +173,25 @@ def test_bad_input_is_rejected_and_counted(graph, learner) -> None:
 
 
 def test_services_switch_mode_and_guard_models(graph, learner, tmp_path: Path) -> None:
-    bad = call(graph, SetMode, "/learner/set_mode", SetMode.Request(mode="dance"))
+    bad = graph.call(SetMode, "/learner/set_mode", SetMode.Request(mode="dance"))
     assert not bad.success and "valid: explore, teach, execute, relearn_dynamics" in bad.message
-    assert call(graph, SetMode, "/learner/set_mode", SetMode.Request(mode="execute")).success
+    assert graph.call(SetMode, "/learner/set_mode", SetMode.Request(mode="execute")).success
 
-    saved = call(graph, ModelIO, "/learner/save_models", ModelIO.Request(path="", which="both"))
+    saved = graph.call(ModelIO, "/learner/save_models", ModelIO.Request(path="", which="both"))
     assert saved.success, saved.message
     ckpt = tmp_path / "ckpt"
     assert (ckpt / "policy.pt").exists() and (ckpt / "dynamics.pt").exists()
 
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "policy.pt").write_bytes(b"\x00garbage")
-    failed = call(
-        graph,
+    failed = graph.call(
         ModelIO,
         "/learner/load_models",
         ModelIO.Request(path=str(tmp_path / "broken"), which="policy"),
     )
     assert not failed.success and "current models kept" in failed.message
-    assert call(
-        graph, ModelIO, "/learner/load_models", ModelIO.Request(path="", which="both")
+    assert graph.call(
+        ModelIO, "/learner/load_models", ModelIO.Request(path="", which="both")
     ).success
     assert learner.alive()
 
@@ -282,7 +273,7 @@ def test_the_node_drives_the_one_agent_and_its_actions_are_pinned(
     ticks = _pinned_ticks()
     states = graph.publisher(TaskState, "/taspl/state", LATCHED)
     corrections = graph.publisher(Correction, "/taspl/correction")
-    assert call(graph, Trigger, "/learner/next_episode", Trigger.Request()).success
+    assert graph.call(Trigger, "/learner/next_episode", Trigger.Request()).success
     with graph.subscription(StepCommand, "/taspl/step") as steps:
         graph.wait_for_subscribers(states)
         graph.wait_for_subscribers(corrections)

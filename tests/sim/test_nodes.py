@@ -27,14 +27,6 @@ COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 CMD = "/forward_position_controller/commands"
 
 
-def _call(graph, srv_type, name: str, request, timeout: float = 20.0):
-    client = graph.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
-    future = client.call_async(request)
-    graph.wait_until(future.done, timeout, f"{name} response")
-    return future.result()
-
-
 class Loop:
     """The learner + cartesian_controller stand-in: one joint command per TaskState."""
 
@@ -78,7 +70,7 @@ def test_lockstep_same_seed_same_states_and_tracker_matches_truth(graph) -> None
     ):
         for _ in range(2):
             graph.wait_until(lambda: bool(states), 20, "the first state")
-            res = _call(graph, ResetEpisode, "/sim/reset", ResetEpisode.Request(seed=7))
+            res = graph.call(ResetEpisode, "/sim/reset", ResetEpisode.Request(seed=7))
             assert res.success and len(res.state.s) == 4
             graph.wait_until(
                 lambda r=res: states and states[-1].header.stamp == r.state.header.stamp,
@@ -224,13 +216,25 @@ def test_object_pulling_lockstep_and_variant_switch(graph) -> None:
         assert np.linalg.norm(first[-1, :2] - first[0, :2]) > 0.01, (
             "the string should drag the puck"
         )
-        res = _call(
-            graph, SetVariant, "/sim/set_variant", SetVariant.Request(variant="long_string")
-        )
+        res = graph.call(SetVariant, "/sim/set_variant", SetVariant.Request(variant="long_string"))
         assert res.success, res.message
         graph.wait_until(lambda: states[-1].s[2] > 0.25, 20, "the longer string's start")
-        bad = _call(graph, SetVariant, "/sim/set_variant", SetVariant.Request(variant="push"))
+        bad = graph.call(SetVariant, "/sim/set_variant", SetVariant.Request(variant="push"))
         assert not bad.success and "long_string" in bad.message
+        # mid-episode (keep_state): no reset, the clock one period on, the puck where it was,
+        # the tool moved in to where the shorter string is just taut
+        loop.run(states, joints, [10] * 15)
+        before = np.array(states[-1].s)
+        nominal = SetVariant.Request(variant="nominal", keep_state=True)
+        kept = graph.call(SetVariant, "/sim/set_variant", nominal)
+        assert kept.success and "mid-episode" in kept.message, kept.message
+        loop.run(states, joints, [10])  # the switch lands at the end of this period
+        loop.run(states, joints, [10])  # from the moved arm's joints; mocap sees the new world
+        after = np.array(states[-1].s)
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states[-3:]]
+        assert np.diff(stamps) == pytest.approx([0.05, 0.05], abs=1e-6)
+        assert before[2] > 0.3 and np.linalg.norm(after[:2] - before[:2]) < 0.03
+        assert after[2] == pytest.approx(make_task("object_pulling").geometry.reach, abs=0.01)
 
 
 def test_realtime_mode_follows_the_wall_clock(graph) -> None:

@@ -17,3 +17,9 @@ learner:
     iidm_horizon: 2
     fdm_ensemble: 5
     disagreement_bonus: 1.0
+    # f's error on the puck comes in bursts of a few ticks as the string goes taut: the
+    # detector asks for a larger rise, for longer, than on the car; and f, relearning,
+    # is judged over windows of 20 s, not 5 (benchmarks.md, "Noticing changed dynamics").
+    change_drift: 1.0
+    change_threshold: 30.0
+    settle_window: 400

@@ -58,7 +58,7 @@ def phases(
     car = GraphOptions(task="car_balance", record=True, **live)
     puck = GraphOptions(task="object_pulling", record=True, **live)
     reuse = {"teacher": "none", "mode": "relearn_dynamics", "load": "policy"}
-    run = {"teacher": "none", "mode": "execute", "load": "both", "explore_steps": 0}
+    run = {"teacher": "none", "mode": "execute", "load": "both"}  # a loaded f: no exploring
     return [
         Phase("car_teach", "car balancing: explore, then teach", replace(car, episodes=n(14))),
         Phase(

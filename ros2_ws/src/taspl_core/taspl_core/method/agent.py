@@ -22,6 +22,11 @@ learned from at the next `act`). Modes:
                     online too unless cfg.online_fdm_in_teach is off
   execute           pi_o and f act, nothing learns, corrections are ignored
   relearn_dynamics  pi_o frozen, corrections ignored; only f learns (the reuse of Alg. 1)
+
+Beyond the thesis, with cfg.detect_dynamics_change the agent in execute watches f's
+one-step error (method.change_detection): when it rises, the world changed, and the agent
+switches itself to relearn_dynamics (pi_o kept), then back to execute once f's error has
+settled; `notice` says so, for a person.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ import torch
 
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, AllActionsModel
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
@@ -125,6 +131,16 @@ class PilotingAgent:
         self._prev: tuple[np.ndarray, int] | None = None
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
+        self.detector = (
+            ChangeDetector(cfg.change_warmup, cfg.change_drift, cfg.change_threshold)
+            if cfg.detect_dynamics_change and dynamics.learns
+            else None
+        )
+        self.settling: Settling | None = None
+        """Set while f relearns because a change was detected: when to execute again."""
+        self.changes_detected = 0
+        self.notice: str | None = None
+        """The last switch the agent made on its own, for a person (the caller clears it)."""
 
     @classmethod
     def create(
@@ -170,11 +186,27 @@ class PilotingAgent:
         return self.dynamics.loss
 
     def set_mode(self, mode: str) -> None:
+        """Work in `mode` from now on, as asked: this ends a relearning the agent began."""
+        self.settling = None
+        self._switch(mode)
+
+    def _switch(self, mode: str) -> None:
         self.learn()
         self.mode = check_mode(mode)
         self.iidm.uncertainty = self._uncertainty()
         if mode != "explore":
             self.after_explore = mode
+        if mode == "execute" and self.detector is not None:
+            self.detector.restart()  # the baseline is the error of the f that executes now
+
+    def relearn(self) -> None:
+        """To relearn_dynamics; with cfg.reset_dynamics_on_relearn f starts afresh, seeded
+        by N_e random steps first where the strategy explores (as bench's reuse does)."""
+        self.set_mode("relearn_dynamics")
+        if self.cfg.reset_dynamics_on_relearn:
+            self.reset_dynamics()
+            if self.dynamics.needs_explore:
+                self.explored, self.mode = 0, "explore"
 
     def reset_dynamics(self) -> None:
         """Forget f and E: learn the dynamics of a changed world from the start."""
@@ -227,16 +259,50 @@ class PilotingAgent:
         if self._prev is None:
             return
         (s, a), self._prev = self._prev, None
+        s_next = np.asarray(s_next, dtype=np.float64)
+        watching = self.settling is not None or (
+            self.mode == "execute" and self.detector is not None
+        )
+        x = self._log_error(s, a, s_next) if watching else None
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
             self.dynamics.add(s, a, s_next)
             self.explored += 1
             if self.explored >= self.cfg.explore_steps:
                 self.dynamics.finish_explore()
-                self.set_mode(self.after_explore)
+                self._switch(self.after_explore)
         elif self.mode in ("explore", "relearn_dynamics") or (
             self.mode == "teach" and self.cfg.online_fdm_in_teach
         ):
-            self.dynamics.observe(s, a, np.asarray(s_next, dtype=np.float64))
+            self.dynamics.observe(s, a, s_next)
+        if x is not None:
+            self._watch(x)
+
+    def _log_error(self, s: np.ndarray, a: int, s_next: np.ndarray) -> float:
+        """f's normalised error on (s, a, s'), before f learns from it."""
+        delta = self.fdm.delta_scale.numpy().astype(np.float64)
+        return log_error(self.spec.unwrap_next(s, s_next), self.predict_next(s, a), delta)
+
+    def _watch(self, x: float) -> None:
+        """The detector in execute; while a detected change is relearned, the settling."""
+        if self.mode == "execute" and self.detector is not None:
+            if self.detector.update(x):
+                baseline, evidence = self.detector.median, self.detector.statistic
+                self.changes_detected += 1
+                self.relearn()
+                self.settling = Settling(self.cfg.settle_window, self.cfg.settle_tolerance)
+                self.notice = (
+                    f"the dynamics changed: f's one-step error is {np.exp(x - baseline):.0f}x "
+                    f"its baseline (CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
+                    "relearning f, pi_o kept"
+                )
+        elif (
+            self.mode == "relearn_dynamics"
+            and self.settling is not None
+            and self.settling.update(x)
+        ):
+            ticks = self.settling.ticks
+            self.set_mode("execute")
+            self.notice = f"f's error settled after {ticks} ticks of relearning; executing again"
 
     def end_episode(self) -> None:
         """The next state is a reset, not the outcome of the last action."""
@@ -304,13 +370,22 @@ class PilotingAgent:
             model, _ = checkpoints.load(path, kind, self.spec.name, **expected[kind])
             models[kind] = model
             loaded.append(path)
-        if "policy" in models:
-            self.policy = models["policy"]
-            self.policy_trainer = Trainer(self.policy, self.cfg.policy.lr)
-        if "fdm" in models:
-            self.dynamics.use(models["fdm"])
-            self.iidm = self._new_iidm()
+        self.adopt(models.get("policy"), models.get("fdm"))
         return loaded
+
+    def adopt(self, policy: TaskPolicy | None = None, fdm: FDM | None = None) -> None:
+        """Act with these models from now on (what `load` does once the files pass their
+        checks): a new f is fitted already, so it needs no initial phase."""
+        if policy is not None:
+            self.policy = policy
+            self.policy_trainer = Trainer(policy, self.cfg.policy.lr)
+        if fdm is not None:
+            self.dynamics.use(fdm)
+            self.iidm = self._new_iidm()
+            if self.mode == "explore" and self.after_explore != "explore":
+                self._switch(self.after_explore)
+            elif self.detector is not None:
+                self.detector.restart()
 
     def _models(self, which: str) -> list[tuple[str, object, str]]:
         choices = {

@@ -129,14 +129,17 @@ class Dynamics:
         return self.loss
 
     def use(self, fdm: FDM) -> None:
-        """Act and learn with `fdm` from now on (a loaded checkpoint); E is kept."""
+        """Act and learn with `fdm` from now on (a loaded checkpoint, fitted already: no
+        initial phase); E is kept."""
         self._bind(fdm)
+        self.seeded = True
 
     def reset(self) -> None:
-        """Forget what was learned: f back to where this strategy started it, E empty
-        (the true model has nothing to forget)."""
+        """Forget what was learned: f back to where this strategy started it, E empty, an
+        initial phase again where the strategy has one (the true model forgets nothing)."""
         if not self.learns:
             return
+        self.seeded = False
         self._bind(copy.deepcopy(self._initial))
         self.loss = float("nan")
         self.buffer = experience_buffer(self.spec.state_dim, self.cfg.buffer_experience)

@@ -50,9 +50,6 @@ class LearnerSettings:
     load: bool = setting(False, "load the models from checkpoint_dir at start")
     load_which: str = setting("both", "which models to load: policy, dynamics or both")
     reset_service: str = setting("/sim/reset", "ResetEpisode service of the simulator ('': none)")
-    reset_dynamics_on_relearn: bool = setting(
-        False, "relearn_dynamics starts f from scratch instead of from the current model"
-    )
     step_reader: str = setting(
         "cartesian_controller",
         "lockstep: the node that must read /taspl/step before the first episode (a viewer"
@@ -362,9 +359,10 @@ class LearnerSession:
             check_mode(mode)
         except ValueError as exc:
             return False, str(exc)
-        if mode == "relearn_dynamics" and self.cfg.reset_dynamics_on_relearn:
-            self.agent.reset_dynamics()
-        self.agent.set_mode(mode)
+        if mode == "relearn_dynamics":
+            self.agent.relearn()
+        else:
+            self.agent.set_mode(mode)
         return True, f"mode {mode}"
 
     def pause(self, paused: bool) -> tuple[bool, str]:

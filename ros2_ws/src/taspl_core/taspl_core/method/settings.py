@@ -69,6 +69,31 @@ class AgentConfig:
         "in relearn_dynamics, IIDM cost minus this per unit of the spread: seek what f does "
         "not know yet while it relearns",
     )
+    reset_dynamics_on_relearn: bool = setting(
+        True,
+        "relearn_dynamics (asked for or detected) starts f afresh, from N_e random steps as "
+        "bench's reuse does: an f of the old world misleads the IIDM (the car's push)",
+    )
+    detect_dynamics_change: bool = setting(
+        True,
+        "in execute, watch f's one-step error and relearn f unasked when it rises, pi_o kept "
+        "(method/change_detection); teach has its teacher and f learns there anyway",
+    )
+    change_warmup: int = setting(
+        200, "execute ticks whose f error is the baseline the detector compares with"
+    )
+    change_drift: float = setting(
+        0.5, "the smallest rise of f's log error the detector reports, in baseline sds"
+    )
+    change_threshold: float = setting(
+        20.0, "CUSUM evidence for a change: higher, fewer false alarms and a later detection"
+    )
+    settle_window: int = setting(
+        100, "relearning ticks per window; f has settled when a window's error stops falling"
+    )
+    settle_tolerance: float = setting(
+        0.05, "how much (log error) a window must beat the last by for f to keep relearning"
+    )
     buffer_demo: int = setting(4000, "capacity of D, the corrected pairs (o, o_hat)")
     buffer_experience: int = setting(20000, "capacity of E, the transitions (s, a, s')")
 

@@ -178,10 +178,9 @@ class Learner(Node):
 
     def publish_status(self, header) -> None:
         status = LearnerStatus(**self.session.status(self.rejected))
-        status.header = (
-            header if header is not None else Header(stamp=self.get_clock().now().to_msg())
-        )
+        status.header = header or Header(stamp=self.get_clock().now().to_msg())
         self.status_pub.publish(status)
+        self.views.announce(self.agent)
 
     def close(self) -> None:
         where = Path(self.cfg.checkpoint_dir)

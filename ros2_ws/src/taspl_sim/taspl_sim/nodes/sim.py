@@ -89,6 +89,7 @@ class Sim(Node):
         self.viewer = Viewer(self, p["viewer_overlay"]) if p["viewer"] else None
         qos = LOCKSTEP_QOS if self.lockstep else SENSOR_QOS
         self._build(p["task"], p["variant"])
+        self._switch_to = ""  # a mid-episode variant switch due at the end of this period
         self.clock = EpisodeClock(self.world.control_period, p["reset_gap_s"])
         self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", qos)
@@ -108,22 +109,22 @@ class Sim(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if not self.lockstep:
             period = 1.0 / p["mocap_rate_hz"] / p["real_time_factor"]
-            self._wall0, self._sim0 = time.monotonic(), self.world.time
             self.create_timer(period, self._on_realtime, clock=steady)
         if self.lockstep and p["idle_republish_s"] > 0:
             self._last_command = time.monotonic()
             self.create_timer(p["idle_republish_s"], self._on_idle, clock=steady)
-        if self.viewer is not None:
-            self.viewer.open(self.world)
         self.get_logger().info(
             f"sim {self.world.task.name} ({self.world.task.variant}) in {p['mode']} mode: "
             f"{self.world.substeps} x {self.world.model.opt.timestep * 1e3:g} ms per period, "
             f"mocap {sorted(self.pose_pubs)} under {p['mocap_namespace']}"
         )
 
-    def _build(self, task: str, variant: str) -> None:
+    def _build(self, task: str, variant: str, keep_state: bool = False) -> None:
         kwargs = {"episode_seconds": self.p["episode_s"]} if self.p["episode_s"] > 0 else {}
-        self.world = TaskWorld(make_task(task, variant, **kwargs), self.p["control_period_s"])
+        new, period = make_task(task, variant, **kwargs), self.p["control_period_s"]
+        self.world = self.world.switched(new) if keep_state else TaskWorld(new, period)
+        if self.viewer is not None:
+            self.viewer.open(self.world)
         dt = self.world.model.opt.timestep
         self.mocap_every = max(1, round(1.0 / (self.p["mocap_rate_hz"] * dt)))
         self.substep = 0
@@ -154,7 +155,7 @@ class Sim(Node):
             self._last_command = time.monotonic()
             with self.handling.timing():
                 self.world.advance(every=self._publish_poses, phase=self._mocap_due)
-                self._check_physics()
+                self._after_advance()
                 self._publish_joints()
                 self._publish_period_end(self.world.state())
 
@@ -180,15 +181,18 @@ class Sim(Node):
         if steps <= 0:
             return
         self.world.advance(steps, every=self._publish_samples, phase=self._mocap_due)
-        self._check_physics()
+        self._after_advance()
         self._publish_period_end(self.world.state())
 
-    def _check_physics(self) -> None:
-        """Never let a diverged simulation run on: reset it, say so."""
-        data = self.world.data
-        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+    def _after_advance(self) -> None:
+        """Never let a diverged simulation run on (reset it, say so); a variant switch asked
+        for mid-episode lands here, so the period's end is published from the new world."""
+        if self.world.diverged:
             self.get_logger().error("the simulation diverged; resetting the episode")
             self._reset(-1)
+        elif self._switch_to:
+            self._build(self.world.task.name, self._switch_to, keep_state=True)
+            self._switch_to = ""
 
     def _publish_samples(self) -> None:
         self._publish_joints()
@@ -208,32 +212,29 @@ class Sim(Node):
         if self.viewer is not None:
             self.viewer.sync()
 
-    def _task_state(self, s: np.ndarray) -> TaskState:
-        """The true state now, stamped and named."""
-        return task_state(self.world.task.spec, s, self.now_ns())
-
     def _publish_period_end(self, s: np.ndarray) -> None:
-        self.truth_pub.publish(self._task_state(s))
+        self.truth_pub.publish(task_state(self.world.task.spec, s, self.now_ns()))
         self.clock_pub.publish(ClockMsg(clock=stamp(self.now_ns())))
 
     def _on_reset(self, req: ResetEpisode.Request, res: ResetEpisode.Response):
         s = self._reset(int(req.seed))
         res.success, res.message = True, f"reset at t={self.now_ns() * 1e-9:.3f} s"
-        res.state = self._task_state(s)
+        res.state = task_state(self.world.task.spec, s, self.now_ns())
         return res
 
     def _on_set_variant(self, req: SetVariant.Request, res: SetVariant.Response):
-        task = self.world.task.name
-        if req.variant not in VARIANTS[task]:
-            res.success = False
+        task, keep = self.world.task.name, req.keep_state
+        res.success = req.variant in VARIANTS[task]
+        if not res.success:
             res.message = f"{task} has no variant {req.variant!r}; choose from {VARIANTS[task]}"
             return res
-        self.clock.new_world(self.world.time)
-        self._build(task, req.variant)
-        self._reset(-1)
-        if self.viewer is not None:
-            self.viewer.open(self.world)
-        res.success, res.message = True, f"{task} now in variant {req.variant}"
+        if keep:  # at the end of the period under way (_after_advance)
+            self._switch_to = req.variant
+        else:
+            self.clock.new_world(self.world.time)
+            self._build(task, req.variant)
+            self._reset(-1)
+        res.message = f"{task} now in variant {req.variant}{' mid-episode' if keep else ''}"
         return res
 
     def close(self) -> None:

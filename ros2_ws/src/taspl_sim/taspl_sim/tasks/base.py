@@ -62,6 +62,11 @@ class RobotTask(ABC):
     ) -> np.ndarray | None:
         """Write s into `data` for the true FDM; return a tool position the arm must be moved to, or None."""
 
+    def holding_tool(self, s: np.ndarray) -> np.ndarray | None:
+        """Where the tool must be to hold the objects in state `s` in this geometry (a variant
+        switched mid-episode moves the arm there at once); None: the arm stays where it is."""
+        return None
+
     @abstractmethod
     def measure(self, poses: Poses) -> np.ndarray:
         """s from mocap poses alone, with NaN in the dims named as derivatives in `velocity_of`."""

@@ -143,6 +143,12 @@ class CarBalanceTask(RobotTask):
         data.qpos[self._q[1]], data.qvel[self._v[1]] = s[2], s[3]
         return None
 
+    def holding_tool(self, s: np.ndarray) -> np.ndarray:
+        """The link taut at the track's tilt s[2]: the attached end's height, link above it."""
+        g = self.geometry
+        rise = (g.attached_end - g.pivot) * np.sin(float(s[2]))
+        return self.workspace.clamp(g.level_tool_position + np.array([0.0, 0.0, rise]))
+
     def measure(self, poses: Poses) -> np.ndarray:
         """x: the car projected on the track axis; theta: the axis' rise (body x of `track`)."""
         p_track, q_track = poses["track"]

@@ -9,6 +9,7 @@ unwrapped env, so `bench` runs these tasks exactly as the Gymnasium classics.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -37,6 +38,7 @@ class RobotTaskEnv(gym.Env):
     ) -> None:
         if episode_seconds is not None:
             task_kwargs["episode_seconds"] = episode_seconds
+        self._task_kwargs = task_kwargs
         self.task = make_task(task, variant, **task_kwargs)
         self.world = TaskWorld(self.task, control_period)
         self.task_spec: TaskSpec = self.task.spec
@@ -75,6 +77,17 @@ class RobotTaskEnv(gym.Env):
         if terminated or truncated:
             info["episode_metric"] = self.episode_metric()
         return s, self.task.reward(s), terminated, truncated, info
+
+    def switch_variant(self, variant: str) -> np.ndarray:
+        """The world changes under the robot mid-episode, no reset (TaskWorld.switched): what
+        a learner that is not told must notice; returns the state, as it was. The geometry is
+        the variant's own: geometry set at construction does not carry over."""
+        geometry = {f.name for f in dataclasses.fields(self.task.geometry)}
+        kwargs = {k: v for k, v in self._task_kwargs.items() if k not in geometry}
+        self.task = make_task(self.task.name, variant, **kwargs)
+        self.world = self.world.switched(self.task)
+        self.task_spec, self.variant = self.task.spec, variant
+        return self.world.state()
 
     def _info(self, s: np.ndarray) -> dict[str, Any]:
         return {

@@ -190,6 +190,15 @@ class ObjectPullingTask(RobotTask):
         d, phi = float(s[2]), float(s[3])
         return np.array([s[0] + d * np.cos(phi), s[1] + d * np.sin(phi), self.geometry.tool_height])
 
+    def holding_tool(self, s: np.ndarray) -> np.ndarray | None:
+        """A string now too short for the tool-to-puck distance d = s[2]: the tool moved in,
+        along the string's bearing, to where it is just taut; otherwise where it is."""
+        d, phi, reach = float(s[2]), float(s[3]), self.geometry.reach
+        if d <= reach:
+            return None
+        offset = reach * np.array([np.cos(phi), np.sin(phi)])
+        return self.workspace.clamp(np.array([*(s[:2] + offset), self.geometry.tool_height]))
+
     def measure(self, poses: Poses) -> np.ndarray:
         puck, _ = poses["puck"]
         tool, _ = poses["tool"]

@@ -27,6 +27,7 @@ class TaskWorld:
 
     def __init__(self, task: RobotTask, control_period: float = 0.05) -> None:
         self.task = task
+        self.requested_period = control_period
         self.model = mujoco.MjModel.from_xml_string(task.xml)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
@@ -45,6 +46,33 @@ class TaskWorld:
         self.speed_limits = self.stepper.kin.speed_limits
         self._command = NOMINAL_Q.copy()  # the guard's reference: the last command applied
         self._command_time: float | None = None
+
+    def switched(self, task: RobotTask) -> TaskWorld:
+        """This world as it is now in `task`'s geometry (a variant switched mid-episode, no
+        reset): every joint both scenes share keeps its position and velocity, the clock runs
+        on, and where the new geometry holds the objects elsewhere (`task.holding_tool`) the
+        arm is moved there at once, as a person would rebuild the cell around it."""
+        new = TaskWorld(task, self.requested_period)
+        for i in range(self.model.njnt):
+            name = self.model.joint(i).name
+            try:
+                joint = new.model.joint(name)
+            except KeyError:
+                continue
+            here = self.data.joint(i)
+            start_q, start_v = int(joint.qposadr[0]), int(joint.dofadr[0])
+            new.data.qpos[start_q : start_q + here.qpos.size] = here.qpos
+            new.data.qvel[start_v : start_v + here.qvel.size] = here.qvel
+        new.data.time = self.data.time
+        q = new.joint_positions()
+        tool = task.holding_tool(self.state())
+        if tool is not None:
+            q = new._place_arm(new.data, tool, q)
+        new.data.ctrl[:] = q
+        new.stepper.reset(q)
+        new._command, new._command_time = q.copy(), self._command_time
+        mujoco.mj_forward(new.model, new.data)
+        return new
 
     @property
     def time(self) -> float:
@@ -73,6 +101,11 @@ class TaskWorld:
 
     def state(self) -> np.ndarray:
         return self.task.state(self.model, self.data)
+
+    @property
+    def diverged(self) -> bool:
+        """NaN or inf in the simulation: it must not run on."""
+        return not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
 
     def tool_position(self) -> np.ndarray:
         """Where the end effector (site `ee`) is now, world frame."""

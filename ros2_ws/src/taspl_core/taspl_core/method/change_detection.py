@@ -1,0 +1,113 @@
+"""Noticing that the dynamics changed, from f's own one-step error (beyond the thesis).
+
+The method's premise is that when the world changes only f must change; so the
+agent can watch f. Each executed tick gives f's normalised error on the live
+transition,
+
+    x = log( mean_i ((s'_i - f(s, a)_i) / delta_scale_i)^2 )
+
+(delta_scale is the size of a step f was built for, so every dim counts alike;
+the log makes the error's spread about the same at every scale). The first
+`warmup` ticks give f's baseline, the median and the MAD of x (robust to a few
+odd ticks). After them a one-sided CUSUM (Page 1954) adds up the standardised
+excess, g = max(0, g + min(z, clip) - drift) with z = (x - median) / sd; g
+above `threshold` is a change. `drift` is the smallest rise, in baseline sds,
+worth reporting; `threshold` sets how much evidence that takes (with drift 0.5,
+threshold 20 and z clipped at 3, a rise of 3 sds or more is reported after 8
+ticks, one of 1.5 sds after 20; the puck's nominal error comes in bursts of a few
+ticks as its string goes taut, which the clip keeps short of it: docs/benchmarks.md).
+
+While f relearns, `Settling` watches the same x in windows of `window` ticks
+and says settled when a window's mean no longer improves on the previous
+window's by `settle_tolerance`: f has learned what it can from what it sees.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+MAD_TO_SD = 1.4826
+"""The MAD of a normal sample times this estimates its standard deviation."""
+MIN_SD = 0.05
+"""Floor of the baseline sd (in log error): a near-constant warm-up makes no hair trigger."""
+
+
+def log_error(s_next: np.ndarray, predicted: np.ndarray, delta_scale: np.ndarray) -> float:
+    """x: the log of f's mean squared error over the state dims, each in units of its step."""
+    d = (np.asarray(s_next, dtype=np.float64) - predicted) / delta_scale
+    return float(np.log(np.mean(d * d) + 1e-12))
+
+
+@dataclass
+class ChangeDetector:
+    """A one-sided CUSUM on x against the baseline of its first `warmup` values."""
+
+    warmup: int
+    drift: float
+    threshold: float
+    clip: float = 3.0
+    """z is clipped here: one wild tick (a collision, a lost marker) is not a change."""
+
+    def __post_init__(self) -> None:
+        if self.warmup < 10:
+            raise ValueError(f"change_warmup is at least 10 ticks, not {self.warmup}")
+        if self.drift < 0 or self.threshold <= 0:
+            raise ValueError(
+                f"change_drift >= 0 and change_threshold > 0, not {self.drift}, {self.threshold}"
+            )
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the baseline: the next `warmup` values set a new one (f changed)."""
+        self._warm: list[float] = []
+        self.median = self.sd = float("nan")
+        self.statistic = 0.0
+        self.ticks = 0
+
+    @property
+    def armed(self) -> bool:
+        return len(self._warm) >= self.warmup
+
+    def update(self, x: float) -> bool:
+        """Add f's error of one tick; True when the change is detected (then restart())."""
+        self.ticks += 1
+        if not self.armed:
+            self._warm.append(x)
+            if self.armed:
+                warm = np.asarray(self._warm)
+                self.median = float(np.median(warm))
+                mad = float(np.median(np.abs(warm - self.median)))
+                self.sd = max(MAD_TO_SD * mad, MIN_SD)
+            return False
+        z = min((x - self.median) / self.sd, self.clip)
+        self.statistic = max(0.0, self.statistic + z - self.drift)
+        return self.statistic > self.threshold
+
+
+@dataclass
+class Settling:
+    """Whether f's error has stopped falling while it relearns."""
+
+    window: int
+    tolerance: float
+    """A window's mean x must beat the previous window's by this much (log units) to go on."""
+
+    def __post_init__(self) -> None:
+        if self.window < 1:
+            raise ValueError(f"settle_window is at least 1 tick, not {self.window}")
+        self._current: deque[float] = deque(maxlen=self.window)
+        self._previous = float("nan")
+        self.ticks = 0
+
+    def update(self, x: float) -> bool:
+        """Add f's error of one relearning tick; True once it has settled."""
+        self.ticks += 1
+        self._current.append(x)
+        if self.ticks % self.window:
+            return False
+        mean, previous = float(np.mean(self._current)), self._previous
+        self._previous = mean
+        return bool(np.isfinite(previous) and mean > previous - self.tolerance)

@@ -1,0 +1,110 @@
+"""The agent notices, unasked, that the dynamics changed (method/change_detection), and only then."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from taspl_core.bench.dynamics_change import Stream, WatchSpec, watch
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.change_detection import ChangeDetector, Settling
+from taspl_core.method.settings import AgentConfig
+from tests.quick_models import CAR, quick_car_agent
+
+
+def detector(**changes) -> ChangeDetector:
+    cfg = dataclasses.replace(AgentConfig(), **changes)
+    return ChangeDetector(cfg.change_warmup, cfg.change_drift, cfg.change_threshold)
+
+
+def test_white_noise_never_alarms_and_a_rise_of_three_sds_is_found_in_ten_ticks() -> None:
+    rng = np.random.default_rng(0)
+    d = detector()
+    noise = rng.normal(-5.0, 0.7, 200_000)
+    assert not any(d.update(x) for x in noise)
+    assert d.median == pytest.approx(-5.0, abs=0.15) and d.sd == pytest.approx(0.7, rel=0.2)
+    risen = [d.update(x) for x in rng.normal(-5.0 + 3 * 0.7, 0.7, 40)]
+    assert 5 <= risen.index(True) + 1 <= 14
+
+
+def test_the_baseline_is_robust_to_odd_ticks_in_the_warmup() -> None:
+    rng = np.random.default_rng(1)
+    warm = rng.normal(0.0, 1.0, 200)
+    warm[::20] = 50.0  # a lost marker every 20 ticks
+    d = detector()
+    for x in warm:
+        d.update(x)
+    assert abs(d.median) < 0.3 and d.sd < 1.5
+    assert not any(d.update(x) for x in rng.normal(0.0, 1.0, 10_000))
+
+
+def test_bad_detector_settings_are_one_line() -> None:
+    with pytest.raises(ValueError, match="change_warmup is at least 10"):
+        detector(change_warmup=3)
+    with pytest.raises(ValueError, match="change_threshold > 0"):
+        detector(change_threshold=0.0)
+    with pytest.raises(ValueError, match="settle_window is at least 1"):
+        Settling(0, 0.05)
+
+
+def test_settling_waits_for_the_error_to_stop_falling() -> None:
+    s = Settling(window=10, tolerance=0.05)
+    falling = [s.update(x) for x in np.repeat([3.0, 2.0, 1.0], 10)]
+    assert not any(falling)
+    flat = [s.update(1.0) for _ in range(10)]
+    assert flat.index(True) == 9
+
+
+@pytest.fixture(scope="module")
+def car() -> PilotingAgent:
+    return quick_car_agent(seed=3)
+
+
+@pytest.mark.learning
+def test_the_car_switched_to_push_mid_episode_is_detected_and_f_relearned(car) -> None:
+    """The learner's agent executes the nominal car for 3 minutes without an alarm; the
+    strut replaces the thread mid-episode, nobody tells it: within 10 s of simulated time it
+    relearns f afresh (pi_o kept: N_e random steps, then f online) and, once f's error
+    settles, executes again."""
+    stream = Stream.executing(CAR, car.policy, car.fdm, seed=3)
+    agent, cfg = stream.agent, stream.agent.cfg
+    stream.run_for(180.0)
+    assert agent.mode == "execute" and agent.changes_detected == 0
+    policy = {k: v.clone() for k, v in agent.policy.state_dict().items()}
+    switch = stream.ticks
+    stream.s = stream.env.unwrapped.switch_variant("push")
+    stream.run_for(10.0)
+    assert agent.changes_detected == 1 and stream.detections[0] - switch <= 10.0 / stream.dt
+    assert agent.mode == "explore"
+    assert "the dynamics changed" in agent.notice
+    stream.run_for(cfg.explore_steps * stream.dt)
+    assert agent.mode == "relearn_dynamics"
+    stream.run_for(120.0)
+    assert agent.mode == "execute" and stream.returns
+    assert "settled" in agent.notice
+    for name, value in agent.policy.state_dict().items():
+        assert torch.equal(value, policy[name]), f"pi_o changed: {name}"
+
+
+@pytest.mark.learning
+def test_without_the_setting_the_agent_executes_on_with_the_old_f(car) -> None:
+    stream = Stream.executing(CAR, car.policy, car.fdm, seed=3, detect_dynamics_change=False)
+    stream.run_for(60.0)
+    stream.s = stream.env.unwrapped.switch_variant("push")
+    stream.run_for(30.0)
+    assert stream.agent.mode == "execute" and stream.agent.changes_detected == 0
+
+
+@pytest.mark.learning
+def test_the_benchmark_row_of_one_seed(car) -> None:
+    """bench_dynamics_change's row: the nominal stream's false alarms, the delay in
+    simulated s, the relearning time and the episodes after the return."""
+    spec = WatchSpec(CAR, 3, "push", nominal_s=120.0, after_s=30.0)
+    row = watch(spec, car.policy, car.fdm)
+    assert row["nominal_s"] == 120.0 and row["false_alarms"] == 0
+    assert row["detected"] and 0 < row["delay_s"] <= 10.0
+    assert row["relearn_s"] >= car.cfg.explore_steps * 0.2  # the N_e random steps at 5 Hz
+    assert row["episodes_after"] >= 1
