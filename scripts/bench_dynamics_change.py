@@ -57,7 +57,7 @@ def table(rows: list[dict]) -> str:
     for variant in dict.fromkeys(r["variant"] for r in rows):
         sel = [r for r in rows if r["variant"] == variant]
         delays = [r["delay_s"] for r in sel if r["delay_s"] is not None]
-        relearn = [r["relearn_s"] for r in sel if r["relearn_s"] is not None]
+        relearn = [r["relearn_s"] for r in sel if r["detected"] and r["relearn_s"] is not None]
         goals = sum(r["goals_after"] for r in sel), sum(r["episodes_after"] for r in sel)
         metric = [r["metric_after"] for r in sel if r["metric_after"] is not None]
         lines.append(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -26,6 +27,8 @@ def test_a_detection_is_a_warn_and_the_return_an_ok_and_each_notice_is_said_once
             assert agent.notice is None
             views.announce(agent)  # nothing new to say
         graph.wait_until(lambda: len(received) >= 2, 10, "two diagnostics")
+        time.sleep(0.5)  # a third, said twice, would have arrived by now
+    assert len(received) == 2
     statuses = [msg.status[0] for msg in received]
     assert [s.level for s in statuses] == [DiagnosticStatus.WARN, DiagnosticStatus.OK]
     assert [s.message for s in statuses] == ["the dynamics changed", "settled"]

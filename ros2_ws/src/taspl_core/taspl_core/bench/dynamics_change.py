@@ -146,7 +146,7 @@ def watch(spec: WatchSpec, policy, fdm) -> dict:
         "env": spec.env,
         "variant": spec.variant,
         "seed": spec.seed,
-        "nominal_s": round(nominal.ticks * nominal.dt, 1),
+        "nominal_s": round((nominal.ticks + switch) * dt, 1),  # both streams' nominal time
         "false_alarms": len(nominal.detections) + false_before,
         "relearning_at_switch": relearning,
         "detected": bool(detected),

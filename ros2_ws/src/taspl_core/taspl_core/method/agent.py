@@ -186,8 +186,12 @@ class PilotingAgent:
         return self.dynamics.loss
 
     def set_mode(self, mode: str) -> None:
-        """Work in `mode` from now on, as asked: this ends a relearning the agent began."""
+        """Work in `mode` from now on, as asked: this ends a relearning the agent began; asked
+        to leave an initial phase early, f is fitted on the random steps taken so far."""
         self.settling = None
+        seeding = self.mode == "explore" and self.dynamics.needs_explore
+        if seeding and mode != "explore" and len(self.dynamics.buffer) >= self.cfg.fdm.batch:
+            self.dynamics.finish_explore()
         self._switch(mode)
 
     def _switch(self, mode: str) -> None:
@@ -264,6 +268,7 @@ class PilotingAgent:
             self.mode == "execute" and self.detector is not None
         )
         x = self._log_error(s, a, s_next) if watching else None
+        mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
             self.dynamics.add(s, a, s_next)
             self.explored += 1
@@ -275,31 +280,28 @@ class PilotingAgent:
         ):
             self.dynamics.observe(s, a, s_next)
         if x is not None:
-            self._watch(x)
+            self._watch(x, mode)
 
     def _log_error(self, s: np.ndarray, a: int, s_next: np.ndarray) -> float:
         """f's normalised error on (s, a, s'), before f learns from it."""
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
         return log_error(self.spec.unwrap_next(s, s_next), self.predict_next(s, a), delta)
 
-    def _watch(self, x: float) -> None:
-        """The detector in execute; while a detected change is relearned, the settling."""
-        if self.mode == "execute" and self.detector is not None:
+    def _watch(self, x: float, mode: str) -> None:
+        """The detector in execute; while a detected change is relearned, the settling (on
+        ticks taken in relearn_dynamics only: not the last random step of a fresh f)."""
+        if mode == "execute" and self.mode == "execute" and self.detector is not None:
             if self.detector.update(x):
                 baseline, evidence = self.detector.median, self.detector.statistic
                 self.changes_detected += 1
                 self.relearn()
                 self.settling = Settling(self.cfg.settle_window, self.cfg.settle_tolerance)
                 self.notice = (
-                    f"the dynamics changed: f's one-step error is {np.exp(x - baseline):.0f}x "
-                    f"its baseline (CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
+                    "the dynamics changed: f's squared one-step error is "
+                    f"{np.exp(x - baseline):.0f}x its baseline (CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
                     "relearning f, pi_o kept"
                 )
-        elif (
-            self.mode == "relearn_dynamics"
-            and self.settling is not None
-            and self.settling.update(x)
-        ):
+        elif mode == "relearn_dynamics" and self.settling is not None and self.settling.update(x):
             ticks = self.settling.ticks
             self.set_mode("execute")
             self.notice = f"f's error settled after {ticks} ticks of relearning; executing again"

@@ -13,8 +13,8 @@ odd ticks). After them a one-sided CUSUM (Page 1954) adds up the standardised
 excess, g = max(0, g + min(z, clip) - drift) with z = (x - median) / sd; g
 above `threshold` is a change. `drift` is the smallest rise, in baseline sds,
 worth reporting; `threshold` sets how much evidence that takes (with drift 0.5,
-threshold 20 and z clipped at 3, a rise of 3 sds or more is reported after 8
-ticks, one of 1.5 sds after 20; the puck's nominal error comes in bursts of a few
+threshold 20 and z clipped at 3, a rise of 3 sds or more is reported after 9
+ticks, one of 1.5 sds after 21; the puck's nominal error comes in bursts of a few
 ticks as its string goes taut, which the clip keeps short of it: docs/benchmarks.md).
 
 While f relearns, `Settling` watches the same x in windows of `window` ticks

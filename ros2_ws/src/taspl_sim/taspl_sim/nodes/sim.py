@@ -127,7 +127,6 @@ class Sim(Node):
             self.viewer.open(self.world)
         dt = self.world.model.opt.timestep
         self.mocap_every = max(1, round(1.0 / (self.p["mocap_rate_hz"] * dt)))
-        self.substep = 0
 
     def now_ns(self) -> int:
         return self.clock.now_ns(self.world.time)
@@ -228,9 +227,8 @@ class Sim(Node):
         if not res.success:
             res.message = f"{task} has no variant {req.variant!r}; choose from {VARIANTS[task]}"
             return res
-        if keep:  # at the end of the period under way (_after_advance)
-            self._switch_to = req.variant
-        else:
+        self._switch_to = req.variant if keep else ""  # kept: at the period's end (_after_advance)
+        if not keep:
             self.clock.new_world(self.world.time)
             self._build(task, req.variant)
             self._reset(-1)

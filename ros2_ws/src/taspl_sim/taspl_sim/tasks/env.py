@@ -80,8 +80,10 @@ class RobotTaskEnv(gym.Env):
 
     def switch_variant(self, variant: str) -> np.ndarray:
         """The world changes under the robot mid-episode, no reset (TaskWorld.switched): what
-        a learner that is not told must notice; returns the state, as it was. The geometry is
-        the variant's own: geometry set at construction does not carry over."""
+        a learner that is not told must notice; returns the state (the objects as they were,
+        the tool where the new geometry holds them). The geometry is the variant's own:
+        geometry set at construction does not carry over."""
+        self.close()  # a renderer of the old model
         geometry = {f.name for f in dataclasses.fields(self.task.geometry)}
         kwargs = {k: v for k, v in self._task_kwargs.items() if k not in geometry}
         self.task = make_task(self.task.name, variant, **kwargs)
