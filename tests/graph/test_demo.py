@@ -1,10 +1,9 @@
-"""The short demo runs through, and its report holds the run's own figures and numbers, in
+"""The demo runs through, and its report holds the run's own figures and numbers, in
 summary.md and in summary.html as Chromium renders it."""
 
 from __future__ import annotations
 
 import re
-import subprocess
 from pathlib import Path
 
 import matplotlib.image
@@ -12,8 +11,9 @@ import numpy as np
 import pytest
 
 from tests.browser import rendered_images
+from tests.graph.e2e import WITH_THE_DEMO
 
-pytestmark = [pytest.mark.graph, pytest.mark.learning]
+pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
 FIGURES = [
     "car_learning_curve.png",
     "car_variants.png",
@@ -22,17 +22,8 @@ FIGURES = [
 ]
 
 
-def test_quick_demo_writes_its_report(graph, tmp_path: Path) -> None:
-    report = tmp_path / "report"
-    run = subprocess.run(
-        ["demo", "--quick", "--out", str(report)],
-        env=graph.env,
-        capture_output=True,
-        text=True,
-        timeout=1500,
-    )
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-6000:]
-    assert f"Report: {report.resolve()}" in run.stdout
+def test_the_demo_writes_its_report(demo_report: Path) -> None:
+    report = demo_report
     for name in FIGURES:
         image = matplotlib.image.imread(report / name)
         assert image.shape[0] > 200 and image.shape[1] > 300, name

@@ -1,10 +1,10 @@
 """The live graph: the world changes under the executing learner, unannounced, and it notices.
 
 The whole lockstep car graph (sim, tracker, controller, learner in execute with
-taught models) runs nominal past the detector's warm-up with no alarm; then the
-simulator switches to the push variant mid-episode (SetVariant keep_state, no
-reset) and nobody tells the learner: within 10 s of simulated time its
-LearnerStatus leaves execute (f relearned afresh, pi_o kept), and /diagnostics
+the models the demo's graph taught) runs nominal past the detector's warm-up
+with no alarm; then the simulator switches to the push variant mid-episode
+(SetVariant keep_state, no reset) and nobody tells the learner: within 10 s of
+simulated time its LearnerStatus leaves execute (f relearned afresh, pi_o kept), and /diagnostics
 carries its WARN saying so.
 """
 
@@ -17,17 +17,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from taspl_msgs.msg import LearnerStatus
 from taspl_msgs.srv import SetVariant
-from tests.quick_models import quick_car_agent
+from tests.graph.e2e import WITH_THE_DEMO, demo_checkpoints
 
-pytestmark = [pytest.mark.graph, pytest.mark.learning]
+pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
 
 
-@pytest.fixture(scope="module")
-def models(tmp_path_factory) -> Path:
-    """A working car agent's pi_o and f (tests/quick_models.py), saved as the learner saves."""
-    where = tmp_path_factory.mktemp("taught")
-    quick_car_agent(seed=5).save(where)
-    return where
+@pytest.fixture
+def models(demo_report: Path, tmp_path: Path) -> Path:
+    """The car's pi_o and f as the oracle taught them through the graph (the demo's)."""
+    return demo_checkpoints(demo_report, "car_teach", tmp_path / "taught")
 
 
 def sim_seconds(stamp) -> float:

@@ -3,11 +3,14 @@
 The oracle teaches pi_o from scratch; the taught pi_o then balances the car
 in the push and pivot-moved variants with only f relearned and no
 corrections; and models retrained from the teaching run's bag alone do as
-well as the online ones. Criterion: tests/graph/e2e.py.
+well as the online ones. The teaching, executing and reuse runs are the
+demo's (`demo_report`: the graph a user's `make demo` runs, taught once per
+session). Criterion: tests/graph/e2e.py.
 """
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -16,80 +19,55 @@ from taspl_core.bags.bag_io import bag_info
 from tests.graph.e2e import (
     EVAL_EPISODES,
     SUCCESSES_NEEDED,
+    WITH_THE_DEMO,
     corrections,
     read_episodes,
     run_phase,
     successes,
-    with_policy_of,
 )
-from tests.rosgraph import ros_graph
 
-pytestmark = [pytest.mark.graph, pytest.mark.learning]
+pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
 TEACH_EPISODES = 14
-"""The first ~9 episodes are the 2000 random steps that seed f; the rest are taught."""
+"""The demo's car teaching: the first ~9 episodes are the 2000 random steps that seed f."""
 
 
-@pytest.fixture(scope="module")
-def taught(tmp_path_factory) -> Path:
-    """Teach car balancing from scratch with the oracle, recording the bag."""
-    root = tmp_path_factory.mktemp("car")
-    with ros_graph(root) as graph:
-        episodes = run_phase(
-            graph,
-            root / "online",
-            *("--task", "car_balance", "--teacher", "oracle", "--mode", "teach"),
-            *("--episodes", str(TEACH_EPISODES), "--record", "true", "--bag", str(root / "bag")),
-        )
-    taught = [e for e in episodes if e["mode"] == "teach"]
-    assert taught, f"no teaching episode in {episodes}"
-    assert corrections(episodes) > 0
-    return root
+def demo_episodes(report: Path, phase: str) -> list[dict[str, str]]:
+    return read_episodes(report / "checkpoints" / phase / "episodes.csv")
 
 
-def evaluate(graph, checkpoint_dir: Path, *flags: str) -> list[dict[str, str]]:
-    return run_phase(
-        graph,
-        checkpoint_dir,
-        *("--task", "car_balance", "--teacher", "none", "--mode", "execute", "--load", "both"),
-        *("--episodes", str(EVAL_EPISODES), *flags),
-    )
-
-
-def test_oracle_teaches_car_balancing_from_scratch(graph, taught: Path) -> None:
-    episodes = evaluate(graph, taught / "online")
-    assert successes(episodes) >= SUCCESSES_NEEDED, episodes
+def test_oracle_teaches_car_balancing_from_scratch(demo_report: Path) -> None:
+    episodes = demo_episodes(demo_report, "car_teach")  # teaching, then car_execute's runs
+    taught = [e for e in episodes[:TEACH_EPISODES] if e["mode"] == "teach"]
+    assert taught and corrections(taught) > 0, episodes
+    executed = episodes[TEACH_EPISODES:]
+    assert [e["mode"] for e in executed] == ["execute"] * EVAL_EPISODES, executed
+    assert corrections(executed) == 0, executed
+    assert successes(executed) >= SUCCESSES_NEEDED, executed
 
 
 @pytest.mark.parametrize("variant", ["push", "pivot_moved"])
-def test_taught_policy_reused_with_only_f_relearned(graph, taught: Path, variant: str) -> None:
-    ckpt = with_policy_of(taught / "online", taught / variant)
-    episodes = run_phase(
-        graph,
-        ckpt,
-        *("--task", "car_balance", "--variant", variant, "--teacher", "none"),
-        *("--mode", "relearn_dynamics", "--load", "policy", "--episodes", "20"),
-    )
+def test_taught_policy_reused_with_only_f_relearned(demo_report: Path, variant: str) -> None:
+    episodes = demo_episodes(demo_report, f"car_{variant}")
+    assert corrections(episodes) == 0, episodes
     reused = [e for e in episodes if e["mode"] == "relearn_dynamics"][-EVAL_EPISODES:]
     assert len(reused) == EVAL_EPISODES, episodes
     assert successes(reused) >= SUCCESSES_NEEDED, reused
 
 
-def test_the_bag_holds_every_step_and_applied_correction(taught: Path) -> None:
+def test_the_bag_holds_every_step_and_applied_correction(demo_report: Path) -> None:
     """The learner waits for the recorder before its first episode, so nothing is lost."""
-    episodes = read_episodes(taught / "online" / "episodes.csv")[:TEACH_EPISODES]  # the bag's
-    counts = {t.topic: t.count for t in bag_info(taught / "bag").topics}
+    episodes = demo_episodes(demo_report, "car_teach")[:TEACH_EPISODES]  # the bag's
+    counts = {t.topic: t.count for t in bag_info(demo_report / "bags" / "car_teach").topics}
     assert counts["/taspl/step"] == sum(int(e["steps"]) for e in episodes), counts
     assert counts["/taspl/correction_applied"] == corrections(episodes), counts
 
 
 def test_models_retrained_from_the_bag_alone_perform_as_online(
-    graph, taught: Path, tmp_path: Path
+    graph, demo_report: Path, tmp_path: Path
 ) -> None:
-    import subprocess
-
-    out = tmp_path / "retrained"
+    out, bag = tmp_path / "retrained", demo_report / "bags" / "car_teach"
     result = subprocess.run(
-        ["retrain", str(taught / "bag"), "--task", "car_balance", "--out", str(out)],
+        ["retrain", str(bag), "--task", "car_balance", "--out", str(out)],
         env=graph.env,
         capture_output=True,
         text=True,
@@ -97,5 +75,10 @@ def test_models_retrained_from_the_bag_alone_perform_as_online(
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert (out / "policy.pt").exists() and (out / "dynamics.pt").exists()
-    episodes = evaluate(graph, out)
+    episodes = run_phase(
+        graph,
+        out,
+        *("--task", "car_balance", "--teacher", "none", "--mode", "execute", "--load", "both"),
+        *("--episodes", str(EVAL_EPISODES)),
+    )
     assert successes(episodes) >= SUCCESSES_NEEDED, episodes

@@ -16,7 +16,9 @@ episodes it gave 0.259 m, the f of that shorter run not yet knowing one bend
 With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no
 corrections, is held to the same bound over the relearn episodes that follow,
-then over EVAL execute episodes with that f, as the original was judged.
+then over EVAL execute episodes with that f, as the original was judged. The
+teaching and the long string's relearning are the demo's runs (`demo_report`,
+taught once per session); the execute runs are this test's.
 """
 
 from __future__ import annotations
@@ -26,49 +28,46 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.graph.e2e import corrections, run_phase, with_policy_of
+from tests.graph.e2e import WITH_THE_DEMO, corrections, demo_checkpoints, read_episodes, run_phase
 
-pytestmark = [pytest.mark.graph, pytest.mark.learning]
+pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
 HAUSDORFF_BOUND_M = 0.25
 EVAL = 5
 TEACH_EPISODES = 12
+"""The demo's puck teaching."""
 
 
 def mean_hausdorff(episodes: list[dict[str, str]]) -> float:
     return float(np.mean([float(e["metric"]) for e in episodes]))
 
 
-def test_puck_taught_and_reused_with_a_longer_string(graph, tmp_path: Path) -> None:
-    online = tmp_path / "online"
-    taught = run_phase(
+def execute(graph, checkpoints: Path, *flags: str) -> list[dict[str, str]]:
+    return run_phase(
         graph,
-        online,
-        *("--task", "object_pulling", "--teacher", "oracle", "--mode", "teach"),
-        *("--episodes", str(TEACH_EPISODES)),
-    )
-    assert corrections(taught) > 0
-    executed = run_phase(
-        graph,
-        online,
+        checkpoints,
         *("--task", "object_pulling", "--teacher", "none", "--mode", "execute", "--load", "both"),
-        *("--episodes", str(EVAL)),
+        *("--episodes", str(EVAL), *flags),
     )
+
+
+def test_puck_taught_and_reused_with_a_longer_string(
+    graph, demo_report: Path, tmp_path: Path
+) -> None:
+    taught = read_episodes(demo_report / "checkpoints" / "puck_teach" / "episodes.csv")
+    assert len(taught) == TEACH_EPISODES and corrections(taught) > 0, taught
+    executed = execute(graph, demo_checkpoints(demo_report, "puck_teach", tmp_path / "online"))
+    assert corrections(executed) == 0, executed
     assert mean_hausdorff(executed) < HAUSDORFF_BOUND_M, executed
 
-    reused = run_phase(
-        graph,
-        with_policy_of(online, tmp_path / "long_string"),
-        *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
-        *("--mode", "relearn_dynamics", "--load", "policy", "--episodes", "4"),
-    )
+    reused = read_episodes(demo_report / "checkpoints" / "puck_long_string" / "episodes.csv")
+    assert corrections(reused) == 0, reused
     last = [e for e in reused if e["mode"] == "relearn_dynamics"]
     assert last, reused
     assert mean_hausdorff(last) < HAUSDORFF_BOUND_M, reused
     # Then judged as the original was: EVAL episodes of pi_o with the relearned f.
-    long_string = run_phase(
+    long_string = execute(
         graph,
-        tmp_path / "long_string",
-        *("--task", "object_pulling", "--variant", "long_string", "--teacher", "none"),
-        *("--mode", "execute", "--load", "both", "--episodes", str(EVAL)),
+        demo_checkpoints(demo_report, "puck_long_string", tmp_path / "long_string"),
+        *("--variant", "long_string"),
     )
     assert mean_hausdorff(long_string) < HAUSDORFF_BOUND_M, long_string

@@ -69,13 +69,13 @@ def phases(
         Phase(
             "car_push",
             "push variant: pi_o reused, only f relearned",
-            replace(car, variant="push", episodes=n(18), **reuse),
+            replace(car, variant="push", episodes=n(20), **reuse),
             copy_policy_from="car_teach",
         ),
         Phase(
             "car_pivot_moved",
             "pivot-moved variant: pi_o reused, only f relearned",
-            replace(car, variant="pivot_moved", episodes=n(18), **reuse),
+            replace(car, variant="pivot_moved", episodes=n(20), **reuse),
             copy_policy_from="car_teach",
         ),
         Phase("puck_teach", "object pulling: explore, then teach", replace(puck, episodes=n(12))),

@@ -129,6 +129,7 @@ class PilotingAgent:
         self.corrections = self.ignored_corrections = 0
         self.policy_loss = float("nan")
         self._prev: tuple[np.ndarray, int] | None = None
+        self._prev_next: np.ndarray | None = None  # f's prediction for _prev, once asked
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
         self.detector = (
@@ -181,6 +182,15 @@ class PilotingAgent:
         every = self.fdm.predict_all(np.asarray(s, dtype=float))
         return (every.mean(axis=0) if every.ndim == 3 else every)[action]
 
+    def last_prediction(self) -> np.ndarray | None:
+        """`predict_next` of the last action taken, computed once for the detector and a
+        person's view alike. None before an action or where f is not learned."""
+        if self._prev is None or self.fdm is None:
+            return None
+        if self._prev_next is None:
+            self._prev_next = self.predict_next(*self._prev)
+        return self._prev_next
+
     @property
     def fdm_loss(self) -> float:
         return self.dynamics.loss
@@ -216,6 +226,7 @@ class PilotingAgent:
         """Forget f and E: learn the dynamics of a changed world from the start."""
         self.dynamics.reset()
         self.iidm = self._new_iidm()
+        self._prev_next = None
 
     def decide(self, s: np.ndarray) -> int:
         """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
@@ -255,19 +266,19 @@ class PilotingAgent:
         if self.mode == "teach":
             self.taught += 1
             self._owed_batch = self.taught % self.cfg.t_update == 0
-        self._prev = (s, action)
+        self._prev, self._prev_next = (s, action), None
         return Decision(action, o_des, corrected)
 
     def observe(self, s_next: np.ndarray) -> None:
         """The state the last action led to: f learns from (s, a, s') as the mode allows."""
         if self._prev is None:
             return
-        (s, a), self._prev = self._prev, None
         s_next = np.asarray(s_next, dtype=np.float64)
-        watching = self.settling is not None or (
-            self.mode == "execute" and self.detector is not None
+        watching = (self.mode == "execute" and self.detector is not None) or (
+            self.mode == "relearn_dynamics" and self.settling is not None
         )
-        x = self._log_error(s, a, s_next) if watching else None
+        x = self._log_error(s_next) if watching else None
+        (s, a), self._prev = self._prev, None
         mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
             self.dynamics.add(s, a, s_next)
@@ -282,10 +293,11 @@ class PilotingAgent:
         if x is not None:
             self._watch(x, mode)
 
-    def _log_error(self, s: np.ndarray, a: int, s_next: np.ndarray) -> float:
-        """f's normalised error on (s, a, s'), before f learns from it."""
+    def _log_error(self, s_next: np.ndarray) -> float:
+        """f's normalised error on the last (s, a) and the s' it led to, before f learns."""
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
-        return log_error(self.spec.unwrap_next(s, s_next), self.predict_next(s, a), delta)
+        s = self._prev[0]
+        return log_error(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
 
     def _watch(self, x: float, mode: str) -> None:
         """The detector in execute; while a detected change is relearned, the settling (on
@@ -298,7 +310,8 @@ class PilotingAgent:
                 self.settling = Settling(self.cfg.settle_window, self.cfg.settle_tolerance)
                 self.notice = (
                     "the dynamics changed: f's squared one-step error is "
-                    f"{np.exp(x - baseline):.0f}x its baseline (CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
+                    f"{np.exp(x - baseline):.0f}x its baseline "
+                    f"(CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
                     "relearning f, pi_o kept"
                 )
         elif mode == "relearn_dynamics" and self.settling is not None and self.settling.update(x):
@@ -384,6 +397,7 @@ class PilotingAgent:
         if fdm is not None:
             self.dynamics.use(fdm)
             self.iidm = self._new_iidm()
+            self._prev_next = None
             if self.mode == "explore" and self.after_explore != "explore":
                 self._switch(self.after_explore)
             elif self.detector is not None:

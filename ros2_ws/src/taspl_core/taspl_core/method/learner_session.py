@@ -273,7 +273,7 @@ class LearnerSession:
         self.end_requested = False
         self._recent: deque[bool] = deque(maxlen=cfg.feedback_window)
         self._next: np.ndarray | None = None
-        self._decided: tuple[np.ndarray, int] | None = None
+        self._decided = False
         self.predicted: np.ndarray | None = None
         """f's prediction, made at the episode's previous tick, of the state just ticked."""
         self.last_path: np.ndarray | None = None
@@ -300,15 +300,15 @@ class LearnerSession:
         decision = self.agent.act(s, h)
         self.episode.act(s, decision.corrected)
         self._recent.append(decision.corrected)
-        self._decided = (s, decision.action)
+        self._decided = True
         return decision
 
     def foresee(self) -> None:
         """f's prediction of the state the action just decided leads to, the next tick's
         `predicted`. Call it once the action is sent: it is not on the robot's path."""
-        if self._decided is not None:
-            self._next = self.agent.predict_next(*self._decided)
-            self._decided = None
+        if self._decided:
+            self._next = self.agent.last_prediction()
+            self._decided = False
 
     def end(self) -> EpisodeRecord:
         """Close the episode: log it, save the models, count it."""
@@ -323,7 +323,7 @@ class LearnerSession:
         if not ok:
             self.log_line(message)
         self.episode = None
-        self._next = self._decided = None  # a new episode starts from a reset, not from f
+        self._next, self._decided = None, False  # a new episode starts from a reset, not from f
         self.number += 1
         return record
 

@@ -1,7 +1,7 @@
 """demo: teach the simulated iiwa, change its dynamics, reuse what it learned; write a report.
 
     demo --out report            the whole story, headless, with the simulated teacher
-    demo --out report --quick    a short version (the CI runs it)
+    demo --out report --quick    a short version (a quarter of the episodes)
 
 Phases, each a run of the whole graph in lockstep: car balancing (explore,
 teach with the oracle, execute), the push and pivot-moved variants (pi_o
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--out", type=Path, default=Path("report"), help="report folder")
-    parser.add_argument("--quick", action="store_true", help="fewer episodes per phase (CI)")
+    parser.add_argument("--quick", action="store_true", help="a quarter of the episodes per phase")
     parser.add_argument(
         "--teacher",
         choices=("oracle", "keyboard", "joystick"),

@@ -27,7 +27,6 @@ class TaskWorld:
 
     def __init__(self, task: RobotTask, control_period: float = 0.05) -> None:
         self.task = task
-        self.requested_period = control_period
         self.model = mujoco.MjModel.from_xml_string(task.xml)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
@@ -52,7 +51,7 @@ class TaskWorld:
         reset): every joint both scenes share keeps its position and velocity, the clock runs
         on, and where the new geometry holds the objects elsewhere (`task.holding_tool`) the
         arm is moved there at once, as a person would rebuild the cell around it."""
-        new = TaskWorld(task, self.requested_period)
+        new = TaskWorld(task, self.command_period)
         for i in range(self.model.njnt):
             name = self.model.joint(i).name
             try:
