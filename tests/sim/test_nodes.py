@@ -313,6 +313,40 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
     assert log.count("no poses of 'car'") == 1 and log.count("poses of 'car' again") == 1, log
 
 
+def test_the_tracker_refuses_bad_poses_and_counts_them(graph) -> None:
+    """A pose with NaN, one with no rotation and bytes cut short are each refused, counted
+    on ~/rejected_poses and said (once per run of refusals: a good pose ends a run)."""
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import serialize_message
+
+    tracker = graph.spawn(["tracker", "--ros-args", "-p", "reliable:=false"])
+    tracker.wait_for_log("tracking")
+    pub = graph.publisher(PoseStamped, "/mocap/car/pose", qos_profile_sensor_data)
+    graph.wait_for_subscribers(pub)
+
+    def pose(x: float, w: float) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.stamp.sec = 1
+        msg.pose.position.x, msg.pose.orientation.w = x, w
+        return msg
+
+    good = pose(0.1, 1.0)
+    bad = [pose(float("nan"), 1.0), pose(0.1, 0.0), serialize_message(good)[:30]]
+    with graph.subscription(UInt32, "/tracker/rejected_poses") as counts:
+        for msg in bad:
+            before = len(counts)
+            for _ in range(50):  # best effort: again until the tracker has refused it
+                pub.publish(msg)
+                pub.publish(good)
+                time.sleep(0.05)
+                if len(counts) > before:
+                    break
+            assert len(counts) > before, f"{msg!r} was not refused"
+    assert [c.data for c in counts] == list(range(1, len(counts) + 1))
+    tracker.wait_for_log("car: NaN/inf or no rotation")
+    tracker.wait_for_log("car: a PoseStamped cut short")
+
+
 def test_the_tracker_says_where_the_robot_base_is(graph) -> None:
     """base_in_mocap goes to /tf_static (mocap world -> lbr_link_0) where tf2_msgs exists (a
     Jazzy install); the pip set-up has none, and the tracker says so in one line."""

@@ -1,11 +1,13 @@
-"""geometry_msgs/PoseStamped as CDR bytes, packed in one struct call.
+"""geometry_msgs/PoseStamped as CDR bytes, packed and read in one struct call each.
 
 The sim publishes a mocap pose per tracked body every 10 ms of simulated time,
 most of its messages. rclpy publishes ready bytes about four times faster than
 a message object, whose fields it converts one by one (1.4 us against 5.9 us
 a publish, measured with nobody subscribed), and a subscriber cannot tell the
 two apart: the bytes are what rclpy would have serialised, bar the padding,
-zeros here (tests/sim/test_pose_cdr.py compares them with rclpy's own).
+zeros here (tests/sim/test_pose_cdr.py compares them with rclpy's own). The
+tracker takes the poses as bytes too (a raw subscription): about 35 us of CPU a
+pose against 80 us for rclpy's message object (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -17,6 +19,13 @@ ENCAPSULATION = b"\x00\x01\x00\x00"
 """CDR, little endian (what Fast DDS writes on x86 and ARM)."""
 
 PosePacker = Callable[[int, int, Sequence[float], Sequence[float]], bytes]
+PoseRead = tuple[int, tuple[float, float, float], tuple[float, float, float, float]]
+"""(stamp ns, position xyz, quaternion wxyz)."""
+
+_BYTE_ORDER = {b"\x00\x01": "<", b"\x00\x00": ">"}
+"""Plain CDR (XCDR1) little and big endian: what Fast DDS and Cyclone DDS write by default."""
+_STAMP = {order: struct.Struct(f"{order}iII") for order in _BYTE_ORDER.values()}
+_POSE = {order: struct.Struct(f"{order}7d") for order in _BYTE_ORDER.values()}
 
 
 def pose_stamped_packer(frame_id: str) -> PosePacker:
@@ -36,3 +45,17 @@ def pose_stamped_packer(frame_id: str) -> PosePacker:
         )
 
     return pack
+
+
+def read_pose_stamped(data: bytes) -> PoseRead | None:
+    """The stamp and pose of PoseStamped CDR bytes (any frame id), or None for an encoding
+    this does not read (XCDR2), which the caller gives to rclpy's deserialize_message.
+    Bytes cut short raise struct.error."""
+    order = _BYTE_ORDER.get(bytes(data[:2]))
+    if order is None:
+        return None
+    sec, nanosec, frame_len = _STAMP[order].unpack_from(data, 4)
+    start = 12 + frame_len
+    start += -start % 8  # the float64s align to 8 from the end of the encapsulation
+    px, py, pz, qx, qy, qz, qw = _POSE[order].unpack_from(data, 4 + start)
+    return sec * 1_000_000_000 + nanosec, (px, py, pz), (qw, qx, qy, qz)

@@ -17,6 +17,8 @@ once when they return), are on /diagnostics every `status_period_s`.
 
 from __future__ import annotations
 
+import math
+import struct
 import sys
 
 import numpy as np
@@ -25,6 +27,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 
 from taspl_core.nodes.node_main import YamlParameters, spin_node
 from taspl_msgs.msg import TaskState
@@ -36,6 +39,7 @@ from taspl_sim.nodes.common import (
     stamp_ns,
     task_state,
 )
+from taspl_sim.nodes.pose_cdr import read_pose_stamped
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tracking import BaseFrame, StateEstimator, pose_topic
 
@@ -92,8 +96,9 @@ class Tracker(Node):
             self.create_subscription(
                 PoseStamped,
                 pose_topic(p["mocap_namespace"], body),
-                lambda msg, b=body: self._on_pose(b, msg),
+                lambda data, b=body: self._on_pose(b, data),
                 qos,
+                raw=True,  # read straight from the bytes (pose_cdr): half the CPU a pose
             )
         self.max_gap_ns = round(p["max_gap_s"] * 1e9)
         self.last_seen: dict[str, int] = {}
@@ -106,15 +111,21 @@ class Tracker(Node):
             f"{p['mocap_namespace']} -> {p['state_topic']} every {p['control_period_s']} s"
         )
 
-    def _on_pose(self, body: str, msg: PoseStamped) -> None:
-        pos, ori = msg.pose.position, msg.pose.orientation
-        position = np.array([pos.x, pos.y, pos.z])
-        quat = np.array([ori.w, ori.x, ori.y, ori.z])
+    def _on_pose(self, body: str, data: bytes) -> None:
+        try:
+            pose = read_pose_stamped(data)
+        except struct.error:
+            return self.rejections.reject(f"{body}: a PoseStamped cut short ({len(data)} bytes)")
+        if pose is None:  # an encoding read_pose_stamped does not know: rclpy's own reader
+            msg = deserialize_message(data, PoseStamped)
+            p, o = msg.pose.position, msg.pose.orientation
+            pose = stamp_ns(msg.header.stamp), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z)
+        t_ns, xyz, wxyz = pose
+        position, quat = np.array(xyz), np.array(wxyz)
         norm = float(np.linalg.norm(quat))
-        if not (np.all(np.isfinite(position)) and np.isfinite(norm) and norm > 0.5):
+        if not (all(map(math.isfinite, xyz)) and math.isfinite(norm) and norm > 0.5):
             return self.rejections.reject(f"{body}: NaN/inf or no rotation")
         self.rejections.accepted()
-        t_ns = stamp_ns(msg.header.stamp)
         self.last_seen[body] = max(t_ns, self.last_seen.get(body, t_ns))
         position, quat = self.base.apply(position, quat / norm)
         for est in self.estimator.add(body, t_ns, position, quat):
