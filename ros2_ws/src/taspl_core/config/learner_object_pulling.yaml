@@ -23,3 +23,11 @@ learner:
     change_drift: 1.0
     change_threshold: 30.0
     settle_window: 400
+    # the baseline over a whole episode (40 s), not its first 10 s where the string still
+    # lies slack and f's error is near nil
+    change_warmup: 800
+    # A detection relearns f from the current one: from the taught f the long string is
+    # relearned closer to the path than afresh (0.108 m against 0.197 m, 10 seeds), and a
+    # false alarm then costs online updates, not f (benchmarks.md, "Noticing changed
+    # dynamics").
+    reset_dynamics_on_relearn: false

@@ -8,7 +8,10 @@
    control ticks per second;
 4. what one mocap pose costs the publishing thread, with nobody subscribed and
    with the real tracker subscribed in its own process, beside what the 2x
-   budget of (2) leaves a control period for everything but physics.
+   budget of (2) leaves a control period for everything but physics;
+5. what taking one pose costs a subscriber process (the events executor, as
+   the nodes spin): as rclpy's message object, and as bytes read with
+   `pose_cdr.read_pose_stamped`, the tracker's way.
 The sim and tracker run as real processes on a private ROS domain.
 """
 
@@ -199,6 +202,76 @@ def publish_cost(task: str, messages: int) -> tuple[float, float]:
         return alone, subscribed
 
 
+def _take_poses(domain: int, raw: bool, messages: int, result: Any) -> None:
+    """A subscriber process: its CPU (us) per pose taken, from the second pose on."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.experimental import EventsExecutor
+
+    from taspl_sim.nodes.common import LOCKSTEP_QOS
+    from taspl_sim.nodes.pose_cdr import read_pose_stamped
+
+    with _ros_context(domain) as ctx:
+        node = rclpy.create_node("bench_taker", context=ctx)
+        taken: list[float] = []
+
+        def take(msg: Any) -> None:
+            if raw:
+                read_pose_stamped(msg)
+            else:
+                msg.header.stamp.sec, msg.pose.position.x, msg.pose.orientation.w  # noqa: B018
+            taken.append(time.process_time())
+
+        node.create_subscription(PoseStamped, "/bench/pose", take, LOCKSTEP_QOS, raw=raw)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(node)
+        deadline = time.monotonic() + 60
+        while len(taken) < messages and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        result.put((taken[-1] - taken[0]) / (len(taken) - 1) * 1e6 if len(taken) > 1 else -1)
+        node.destroy_node()
+
+
+def take_cost(messages: int) -> dict[str, float]:
+    """CPU (us) a subscriber process spends per packed pose it takes: rclpy's message object
+    against the bytes (a raw subscription, read with pose_cdr), the sim's QoS, bursts of 10."""
+    import multiprocessing
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+
+    from taspl_sim.nodes.common import LOCKSTEP_QOS
+    from taspl_sim.nodes.pose_cdr import pose_stamped_packer
+
+    spawn = multiprocessing.get_context("spawn")
+    domain = random.randint(150, 230)
+    cost = {}
+    with _ros_context(domain) as ctx:
+        node = rclpy.create_node("bench_publisher", context=ctx)
+        pub = node.create_publisher(PoseStamped, "/bench/pose", LOCKSTEP_QOS)
+        pack = pose_stamped_packer("world")
+        for kind in ("message", "bytes"):
+            result = spawn.Queue()
+            taker = spawn.Process(
+                target=_take_poses, args=(domain, kind == "bytes", messages, result)
+            )
+            taker.start()
+            deadline = time.monotonic() + 30
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(1.0)
+            for i in range(messages):
+                pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
+                if i % 10 == 9:
+                    time.sleep(0.001)
+            cost[kind] = result.get(timeout=60)
+            taker.join(10)
+            while pub.get_subscription_count() > 0 and time.monotonic() < deadline + 30:
+                time.sleep(0.05)
+        node.destroy_node()
+    return cost
+
+
 def _period(task: str, raw: float) -> tuple[int, float]:
     """Messages the sim publishes per control period in lockstep (poses of every tracked body
     at the mocap rate, joint states, true state, clock) and that period's physics in us."""
@@ -254,6 +327,10 @@ def main() -> None:
             f"| {task} | {alone:.1f} | {subscribed:.1f} | {physics:.0f} | {n} "
             f"| {n * subscribed:.0f} |"
         )
+    cost = take_cost(10 * args.ticks)
+    print("\n| a pose taken by a subscriber | CPU us |\n|---|---|")
+    print(f"| as rclpy's message object | {cost['message']:.1f} |")
+    print(f"| as bytes, read_pose_stamped (the tracker) | {cost['bytes']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -82,7 +82,7 @@ def phases(
         Phase(
             "puck_long_string",
             "long string: pi_o reused, only f relearned",
-            replace(puck, variant="long_string", episodes=n(12), **reuse),
+            replace(puck, variant="long_string", episodes=n(8), **reuse),
             copy_policy_from="puck_teach",
         ),
     ]
