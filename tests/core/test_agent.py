@@ -328,3 +328,23 @@ def test_files_copied_in_are_kept_under_numbers_below_the_new_runs(tmp_path: Pat
     ]  # fmt: skip
     assert (tmp_path / "policy-0001.pt").read_bytes() == (tmp_path / "a" / "policy.pt").read_bytes()
     assert (tmp_path / "policy.pt").resolve().name == "policy-0002.pt"  # the newest
+
+
+def test_the_last_actions_prediction_is_made_once_and_again_when_f_changes() -> None:
+    """f's prediction of the last action's outcome serves the detector and the person's view
+    alike; a fit, a loaded f or a reset between act() and observe() makes it anew."""
+    agent = new_agent(mode="execute", explore_steps=300)
+    explore(agent, 100)
+    s = np.array([0.1, 0.0])
+    a = agent.act(s).action
+    first = agent.last_prediction()
+    assert first is agent.last_prediction()  # one f pass, kept
+    np.testing.assert_array_equal(first, agent.predict_next(s, a))
+    agent.set_mode("execute")  # leaving the random steps early fits f on them
+    fitted = agent.last_prediction()
+    assert not np.array_equal(fitted, first)
+    np.testing.assert_array_equal(fitted, agent.predict_next(s, a))
+    agent.reset_dynamics()
+    np.testing.assert_array_equal(agent.last_prediction(), agent.predict_next(s, a))
+    agent.observe(physics(s, a))
+    assert agent.last_prediction() is None  # no action since

@@ -240,3 +240,14 @@ def test_the_lbr_stack_preset_names_its_topics_and_keeps_speed_headroom() -> Non
     assert params["joint_states_topic"] == "/lbr/joint_states"
     assert 0.0 < params["speed_scale"] <= 0.9
     assert set(params) <= setting_names(ControllerSettings())
+
+
+def test_the_quick_demo_runs_the_same_story_with_a_quarter_of_the_episodes() -> None:
+    from taspl_core.graph.demo_story import phases
+
+    whole, quick = phases(), phases(0.25)
+    assert [p.name for p in quick] == [p.name for p in whole]
+    for short, full in zip(quick, whole, strict=True):
+        assert short.options.episodes == max(2, round(full.options.episodes / 4)), short.name
+        assert short.options.explore_steps == 400 and full.options.explore_steps == -1
+        assert short.options.mode == full.options.mode and short.options.lockstep

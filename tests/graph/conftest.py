@@ -15,17 +15,18 @@ from tests.rosgraph import ros_graph
 @pytest.fixture(scope="session")
 def demo_report(tmp_path_factory) -> Path:
     """`demo --out DIR`, the whole story a user runs (every phase in lockstep, fixed seeds):
-    the report, its bags and its checkpoint folders (`graph/demo_story.phases`)."""
+    the report, its bags and its checkpoint folders (`graph/demo_story.phases`). Stopped
+    with SIGINT if it overruns, so the demo stops its graph's nodes too."""
     root = tmp_path_factory.mktemp("demo")
     report = root / "report"
     with ros_graph(root) as graph:
-        run = subprocess.run(
-            ["demo", "--out", str(report)],
-            env=graph.env,
-            capture_output=True,
-            text=True,
-            timeout=DEMO_TIMEOUT_S,
-        )
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-6000:]
-    assert f"Report: {report.resolve()}" in run.stdout
+        demo = graph.spawn(["demo", "--out", str(report)], name="demo")
+        try:
+            status = demo.popen.wait(DEMO_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            demo.stop()
+            raise
+        log = demo.log()
+    assert status == 0, log[-8000:]
+    assert f"Report: {report.resolve()}" in log
     return report

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from taspl_core.graph.demo_story import phases
 from tests.rosgraph import RosGraph
 
 PHASE_TIMEOUT_S = 420.0
 DEMO_TIMEOUT_S = 1100
-WITH_THE_DEMO = pytest.mark.timeout(DEMO_TIMEOUT_S + 2 * PHASE_TIMEOUT_S)
+WITH_THE_DEMO = pytest.mark.timeout(DEMO_TIMEOUT_S + 1500)
 """The time of a test that uses `demo_report`: the first to ask runs the demo."""
 EVAL_EPISODES = 10
 SUCCESSES_NEEDED = 8
@@ -49,15 +50,13 @@ def corrections(episodes: list[dict[str, str]]) -> int:
     return sum(int(e["corrections"]) for e in episodes)
 
 
-def with_policy_of(source: Path, target: Path) -> Path:
-    """A fresh checkpoint folder holding only the taught pi_o of `source`."""
-    target.mkdir(parents=True, exist_ok=True)
-    shutil.copy(source / "policy.pt", target / "policy.pt")
-    return target
-
-
 def demo_checkpoints(report: Path, phase: str, target: Path) -> Path:
     """A copy of a demo phase's checkpoint folder (models, episodes.csv) for a test to run on,
     so the shared report stays as the demo wrote it."""
     shutil.copytree(report / "checkpoints" / phase, target)
     return target
+
+
+def demo_episodes(phase: str) -> int:
+    """How many episodes the demo's `phase` runs (graph/demo_story.phases)."""
+    return next(p.options.episodes for p in phases() if p.name == phase)

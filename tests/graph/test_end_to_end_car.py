@@ -21,25 +21,27 @@ from tests.graph.e2e import (
     SUCCESSES_NEEDED,
     WITH_THE_DEMO,
     corrections,
+    demo_episodes,
     read_episodes,
     run_phase,
     successes,
 )
 
 pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
-TEACH_EPISODES = 14
-"""The demo's car teaching: the first ~9 episodes are the 2000 random steps that seed f."""
+TEACH_EPISODES = demo_episodes("car_teach")
+"""The demo's car teaching (14): the first ~9 episodes are the 2000 random steps that seed f."""
 
 
-def demo_episodes(report: Path, phase: str) -> list[dict[str, str]]:
+def episodes_of(report: Path, phase: str) -> list[dict[str, str]]:
     return read_episodes(report / "checkpoints" / phase / "episodes.csv")
 
 
 def test_oracle_teaches_car_balancing_from_scratch(demo_report: Path) -> None:
-    episodes = demo_episodes(demo_report, "car_teach")  # teaching, then car_execute's runs
+    episodes = episodes_of(demo_report, "car_teach")  # teaching, then car_execute's runs
     taught = [e for e in episodes[:TEACH_EPISODES] if e["mode"] == "teach"]
     assert taught and corrections(taught) > 0, episodes
     executed = episodes[TEACH_EPISODES:]
+    assert demo_episodes("car_execute") == EVAL_EPISODES
     assert [e["mode"] for e in executed] == ["execute"] * EVAL_EPISODES, executed
     assert corrections(executed) == 0, executed
     assert successes(executed) >= SUCCESSES_NEEDED, executed
@@ -47,7 +49,7 @@ def test_oracle_teaches_car_balancing_from_scratch(demo_report: Path) -> None:
 
 @pytest.mark.parametrize("variant", ["push", "pivot_moved"])
 def test_taught_policy_reused_with_only_f_relearned(demo_report: Path, variant: str) -> None:
-    episodes = demo_episodes(demo_report, f"car_{variant}")
+    episodes = episodes_of(demo_report, f"car_{variant}")
     assert corrections(episodes) == 0, episodes
     reused = [e for e in episodes if e["mode"] == "relearn_dynamics"][-EVAL_EPISODES:]
     assert len(reused) == EVAL_EPISODES, episodes
@@ -56,7 +58,7 @@ def test_taught_policy_reused_with_only_f_relearned(demo_report: Path, variant: 
 
 def test_the_bag_holds_every_step_and_applied_correction(demo_report: Path) -> None:
     """The learner waits for the recorder before its first episode, so nothing is lost."""
-    episodes = demo_episodes(demo_report, "car_teach")[:TEACH_EPISODES]  # the bag's
+    episodes = episodes_of(demo_report, "car_teach")[:TEACH_EPISODES]  # the bag's
     counts = {t.topic: t.count for t in bag_info(demo_report / "bags" / "car_teach").topics}
     assert counts["/taspl/step"] == sum(int(e["steps"]) for e in episodes), counts
     assert counts["/taspl/correction_applied"] == corrections(episodes), counts

@@ -28,13 +28,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.graph.e2e import WITH_THE_DEMO, corrections, demo_checkpoints, read_episodes, run_phase
+from tests.graph.e2e import (
+    WITH_THE_DEMO,
+    corrections,
+    demo_checkpoints,
+    demo_episodes,
+    read_episodes,
+    run_phase,
+)
 
 pytestmark = [pytest.mark.graph, pytest.mark.learning, WITH_THE_DEMO]
 HAUSDORFF_BOUND_M = 0.25
 EVAL = 5
-TEACH_EPISODES = 12
-"""The demo's puck teaching."""
+TEACH_EPISODES = demo_episodes("puck_teach")
+"""The demo's puck teaching (12: 3 of them the 2000 random steps)."""
 
 
 def mean_hausdorff(episodes: list[dict[str, str]]) -> float:

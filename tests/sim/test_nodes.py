@@ -314,8 +314,9 @@ def test_tracker_pairs_vrpn_stamped_bodies_and_reports_drops_and_missing_bodies(
 
 
 def test_the_tracker_refuses_bad_poses_and_counts_them(graph) -> None:
-    """A pose with NaN, one with no rotation and bytes cut short are each refused, counted
-    on ~/rejected_poses and said (once per run of refusals: a good pose ends a run)."""
+    """A pose with NaN, one with no rotation, bytes cut short and bytes no reader can read
+    are each refused, counted on ~/rejected_poses and said (once per run of refusals: a
+    good pose ends a run)."""
     from geometry_msgs.msg import PoseStamped
     from rclpy.serialization import serialize_message
 
@@ -331,7 +332,12 @@ def test_the_tracker_refuses_bad_poses_and_counts_them(graph) -> None:
         return msg
 
     good = pose(0.1, 1.0)
-    bad = [pose(float("nan"), 1.0), pose(0.1, 0.0), serialize_message(good)[:30]]
+    bad = [
+        pose(float("nan"), 1.0),
+        pose(0.1, 0.0),
+        serialize_message(good)[:30],
+        b"\x00\x07\x00\x00" + bytes(8),  # XCDR2, which rclpy reads for the tracker: garbled
+    ]
     with graph.subscription(UInt32, "/tracker/rejected_poses") as counts:
         for msg in bad:
             before = len(counts)
@@ -342,9 +348,11 @@ def test_the_tracker_refuses_bad_poses_and_counts_them(graph) -> None:
                 if len(counts) > before:
                     break
             assert len(counts) > before, f"{msg!r} was not refused"
-    assert [c.data for c in counts] == list(range(1, len(counts) + 1))
+    first = counts[0].data  # a count published before the subscription matched is lost
+    assert [c.data for c in counts] == list(range(first, first + len(counts)))
     tracker.wait_for_log("car: NaN/inf or no rotation")
     tracker.wait_for_log("car: a PoseStamped cut short")
+    tracker.wait_for_log("car: an unreadable PoseStamped")
 
 
 def test_the_tracker_says_where_the_robot_base_is(graph) -> None:

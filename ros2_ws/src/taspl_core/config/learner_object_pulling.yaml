@@ -26,8 +26,8 @@ learner:
     # the baseline over a whole episode (40 s), not its first 10 s where the string still
     # lies slack and f's error is near nil
     change_warmup: 800
-    # A detection relearns f from the current one: from the taught f the long string is
-    # relearned closer to the path than afresh (0.108 m against 0.197 m, 10 seeds), and a
-    # false alarm then costs online updates, not f (benchmarks.md, "Noticing changed
-    # dynamics").
+    # A detection relearns f from the current one: online from the taught f the long
+    # string is relearned closer to the path than afresh from random steps (0.121 m
+    # against 0.136-0.197 m, 10 seeds, benchmarks.md "Reuse with the long string"), and
+    # a false alarm then costs online updates, not f ("Noticing changed dynamics").
     reset_dynamics_on_relearn: false

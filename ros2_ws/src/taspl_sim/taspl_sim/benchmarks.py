@@ -228,7 +228,7 @@ def _take_poses(domain: int, raw: bool, messages: int, result: Any) -> None:
         deadline = time.monotonic() + 60
         while len(taken) < messages and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
-        result.put((taken[-1] - taken[0]) / (len(taken) - 1) * 1e6 if len(taken) > 1 else -1)
+        result.put((taken[-1] - taken[0]) / (len(taken) - 1) * 1e6 if len(taken) > 1 else None)
         node.destroy_node()
 
 
@@ -245,7 +245,7 @@ def take_cost(messages: int) -> dict[str, float]:
 
     spawn = multiprocessing.get_context("spawn")
     domain = random.randint(150, 230)
-    cost = {}
+    cost: dict[str, float] = {}
     with _ros_context(domain) as ctx:
         node = rclpy.create_node("bench_publisher", context=ctx)
         pub = node.create_publisher(PoseStamped, "/bench/pose", LOCKSTEP_QOS)
@@ -265,6 +265,8 @@ def take_cost(messages: int) -> dict[str, float]:
                 if i % 10 == 9:
                     time.sleep(0.001)
             cost[kind] = result.get(timeout=60)
+            if cost[kind] is None:
+                raise RuntimeError(f"the subscriber took fewer than 2 of {messages} poses")
             taker.join(10)
             while pub.get_subscription_count() > 0 and time.monotonic() < deadline + 30:
                 time.sleep(0.05)

@@ -38,7 +38,7 @@ def phases(
     viewer: bool = False,
     viewer_bridge: bool = False,
 ) -> list[Phase]:
-    """The demo's phases; `episodes_scale` < 1 gives the short CI variant.
+    """The demo's phases; `episodes_scale` < 1 gives the short variant (`demo --quick`).
 
     With a person teaching (keyboard, joystick) the graph runs in real time;
     the oracle teaches in lockstep.

@@ -202,6 +202,7 @@ class PilotingAgent:
         seeding = self.mode == "explore" and self.dynamics.needs_explore
         if seeding and mode != "explore" and len(self.dynamics.buffer) >= self.cfg.fdm.batch:
             self.dynamics.finish_explore()
+            self._prev_next = None  # f is fitted now: the last action's outcome anew
         self._switch(mode)
 
     def _switch(self, mode: str) -> None:
@@ -277,8 +278,9 @@ class PilotingAgent:
         watching = (self.mode == "execute" and self.detector is not None) or (
             self.mode == "relearn_dynamics" and self.settling is not None
         )
-        x = self._log_error(s_next) if watching else None
-        (s, a), self._prev = self._prev, None
+        s, a = self._prev
+        x = self._log_error(s, s_next) if watching else None
+        self._prev = None
         mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
             self.dynamics.add(s, a, s_next)
@@ -293,10 +295,10 @@ class PilotingAgent:
         if x is not None:
             self._watch(x, mode)
 
-    def _log_error(self, s_next: np.ndarray) -> float:
-        """f's normalised error on the last (s, a) and the s' it led to, before f learns."""
+    def _log_error(self, s: np.ndarray, s_next: np.ndarray) -> float:
+        """f's normalised error on the last action, taken at `s`, and the s' it led to,
+        before f learns from them."""
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
-        s = self._prev[0]
         return log_error(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
 
     def _watch(self, x: float, mode: str) -> None:

@@ -6,8 +6,8 @@ a message object, whose fields it converts one by one (1.4 us against 5.9 us
 a publish, measured with nobody subscribed), and a subscriber cannot tell the
 two apart: the bytes are what rclpy would have serialised, bar the padding,
 zeros here (tests/sim/test_pose_cdr.py compares them with rclpy's own). The
-tracker takes the poses as bytes too (a raw subscription): about 35 us of CPU a
-pose against 80 us for rclpy's message object (docs/benchmarks.md).
+tracker takes the poses as bytes too (a raw subscription), for less than half the
+CPU a pose of rclpy's message object (`python -m taspl_sim.benchmarks`).
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ class Tracker(Node):
                 pose_topic(p["mocap_namespace"], body),
                 lambda data, b=body: self._on_pose(b, data),
                 qos,
-                raw=True,  # read straight from the bytes (pose_cdr): half the CPU a pose
+                raw=True,  # read straight from the bytes (pose_cdr): less CPU a pose
             )
         self.max_gap_ns = round(p["max_gap_s"] * 1e9)
         self.last_seen: dict[str, int] = {}
@@ -117,7 +117,10 @@ class Tracker(Node):
         except struct.error:
             return self.rejections.reject(f"{body}: a PoseStamped cut short ({len(data)} bytes)")
         if pose is None:  # an encoding read_pose_stamped does not know: rclpy's own reader
-            msg = deserialize_message(data, PoseStamped)
+            try:
+                msg = deserialize_message(data, PoseStamped)
+            except RuntimeError:  # rclpy's RMWError: bytes it cannot read either
+                return self.rejections.reject(f"{body}: an unreadable PoseStamped")
             p, o = msg.pose.position, msg.pose.orientation
             pose = stamp_ns(msg.header.stamp), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z)
         t_ns, xyz, wxyz = pose
