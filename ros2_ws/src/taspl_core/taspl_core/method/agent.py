@@ -129,7 +129,7 @@ class PilotingAgent:
         self.corrections = self.ignored_corrections = 0
         self.policy_loss = float("nan")
         self._prev: tuple[np.ndarray, int] | None = None
-        self._prev_next: np.ndarray | None = None  # f's prediction for _prev, once asked
+        self._prev_next: tuple[int, np.ndarray] | None = None  # (f's version, prediction)
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
         self.detector = (
@@ -183,13 +183,14 @@ class PilotingAgent:
         return (every.mean(axis=0) if every.ndim == 3 else every)[action]
 
     def last_prediction(self) -> np.ndarray | None:
-        """`predict_next` of the last action taken, computed once for the detector and a
-        person's view alike. None before an action or where f is not learned."""
+        """`predict_next` of the last action taken, computed once per version of f for the
+        detector and a person's view alike. None before an action or where f is not learned."""
         if self._prev is None or self.fdm is None:
             return None
-        if self._prev_next is None:
-            self._prev_next = self.predict_next(*self._prev)
-        return self._prev_next
+        version = self.dynamics.version
+        if self._prev_next is None or self._prev_next[0] != version:
+            self._prev_next = version, self.predict_next(*self._prev)
+        return self._prev_next[1]
 
     @property
     def fdm_loss(self) -> float:
@@ -202,7 +203,6 @@ class PilotingAgent:
         seeding = self.mode == "explore" and self.dynamics.needs_explore
         if seeding and mode != "explore" and len(self.dynamics.buffer) >= self.cfg.fdm.batch:
             self.dynamics.finish_explore()
-            self._prev_next = None  # f is fitted now: the last action's outcome anew
         self._switch(mode)
 
     def _switch(self, mode: str) -> None:
@@ -227,7 +227,6 @@ class PilotingAgent:
         """Forget f and E: learn the dynamics of a changed world from the start."""
         self.dynamics.reset()
         self.iidm = self._new_iidm()
-        self._prev_next = None
 
     def decide(self, s: np.ndarray) -> int:
         """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
@@ -275,11 +274,8 @@ class PilotingAgent:
         if self._prev is None:
             return
         s_next = np.asarray(s_next, dtype=np.float64)
-        watching = (self.mode == "execute" and self.detector is not None) or (
-            self.mode == "relearn_dynamics" and self.settling is not None
-        )
         s, a = self._prev
-        x = self._log_error(s, s_next) if watching else None
+        x = self._log_error(s, s_next) if self._watching() else None
         self._prev = None
         mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
@@ -301,10 +297,17 @@ class PilotingAgent:
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
         return log_error(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
 
+    def _watching(self) -> bool:
+        """Whether f's error on this tick is used: by the detector in execute; by the
+        settling while a detected change is relearned (on ticks taken in relearn_dynamics
+        only: not the random steps of a fresh f)."""
+        if self.mode == "execute":
+            return self.detector is not None
+        return self.mode == "relearn_dynamics" and self.settling is not None
+
     def _watch(self, x: float, mode: str) -> None:
-        """The detector in execute; while a detected change is relearned, the settling (on
-        ticks taken in relearn_dynamics only: not the last random step of a fresh f)."""
-        if mode == "execute" and self.mode == "execute" and self.detector is not None:
+        """f's error `x` on a tick `_watching` chose, taken in `mode`."""
+        if mode == "execute":
             if self.detector.update(x):
                 baseline, evidence = self.detector.median, self.detector.statistic
                 self.changes_detected += 1
@@ -316,7 +319,7 @@ class PilotingAgent:
                     f"(CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
                     "relearning f, pi_o kept"
                 )
-        elif mode == "relearn_dynamics" and self.settling is not None and self.settling.update(x):
+        elif self.settling.update(x):
             ticks = self.settling.ticks
             self.set_mode("execute")
             self.notice = f"f's error settled after {ticks} ticks of relearning; executing again"
@@ -399,7 +402,6 @@ class PilotingAgent:
         if fdm is not None:
             self.dynamics.use(fdm)
             self.iidm = self._new_iidm()
-            self._prev_next = None
             if self.mode == "explore" and self.after_explore != "explore":
                 self._switch(self.after_explore)
             elif self.detector is not None:

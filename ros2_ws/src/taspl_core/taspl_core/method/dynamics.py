@@ -68,6 +68,8 @@ class Dynamics:
         self.buffer = experience_buffer(spec.state_dim, cfg.buffer_experience)
         self._seen = 0
         self.seeded = False
+        self.version = 0
+        """Bumped whenever f changes (fitted, replaced, reset): what a prediction was made with."""
         if strategy == "true":
             if true_model is None:
                 raise ValueError("the 'true' FDM strategy needs the environment's own model")
@@ -80,6 +82,7 @@ class Dynamics:
         self._bind(fdm)
 
     def _bind(self, fdm: FDM) -> None:
+        self.version += 1
         self.fdm = fdm
         self.trainer = Trainer(fdm, self.cfg.fdm.lr)
         self.model = fdm.predict_all
@@ -119,6 +122,8 @@ class Dynamics:
     def fit(self, updates: int) -> float:
         """`updates` gradient steps of f on batches of E (an ensemble: a batch per member)."""
         members = self.fdm.num_members if isinstance(self.fdm, FdmEnsemble) else 0
+        if updates:
+            self.version += 1
         for _ in range(updates):
             if members:
                 batches = [self.buffer.sample(self.cfg.fdm.batch, self.rng) for _ in range(members)]
