@@ -78,10 +78,11 @@ def faulty_env(tmp_path: Path, raise_seed: int, lose_seed: int) -> dict:
 
 
 def rows_by_seed(out: Path) -> dict[str, list[str]]:
-    lines = (out / "summary.csv").read_text().splitlines()[1:]
+    lines = (out / "summary.csv").read_text().splitlines()
+    seed = lines[0].split(",").index("seed")
     seeds: dict[str, list[str]] = {}
-    for line in lines:
-        seeds.setdefault(line.split(",")[4], []).append(line)
+    for line in lines[1:]:
+        seeds.setdefault(line.split(",")[seed], []).append(line)
     return seeds
 
 

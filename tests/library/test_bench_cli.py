@@ -11,9 +11,9 @@ from matplotlib.axes import Axes
 from taspl_core.algorithms import piloting
 from taspl_core.algorithms.evaluation import Score
 from taspl_core.bench.cli import COLUMNS, main
-from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play, reuse_starts
+from taspl_core.bench.pendulum_optimum import GridPolicy, PendulumModel, play
 from taspl_core.bench.plots import plot_curves
-from taspl_core.bench.runner import RunSpec, Variant, run
+from taspl_core.bench.runner import RunSpec, Variant, evaluation_starts, run
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 
 
@@ -136,7 +136,7 @@ def test_pendulum_optimum_plays_from_the_starts_the_bench_evaluates_a_reused_pol
     quick = {"explore_steps": 5, "explore_fit_updates": 1, "teach_steps": 1, "reuse_steps": 1}
     run(RunSpec("piloting", "Pendulum-v1", "offline", 0, (Variant("fn"),), quick))
     episodes = env_defaults("Pendulum-v1").eval_episodes
-    assert {tuple(s) for v, s in seen if v == "fn"} == {tuple(reuse_starts("fn", 1, episodes))}
+    assert {tuple(s) for v, s in seen if v == "fn"} == {tuple(evaluation_starts("fn", 1, episodes))}
 
 
 @pytest.mark.learning

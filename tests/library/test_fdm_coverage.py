@@ -59,6 +59,15 @@ def test_phases_split_each_episode_in_thirds_and_the_true_model_errs_on_no_dim()
 
 def test_the_robot_tasks_are_measured_too(capsys) -> None:
     """`--env` takes every bench task, the puck included (its table per dim and phase)."""
-    assert main(["--env", "taspl/CarBalance-v0", "--seeds", "1", "--steps", "60"]) == 0
+    args = ["--env", "taspl/CarBalance-v0", "--seeds", "1", "--steps", "60"]
+    assert main([*args, "--explore-steps", "100"]) == 0
     out = capsys.readouterr().out
     assert "| random | first third |" in out and "| x | xdot |" in out
+
+
+def test_explore_steps_fits_f_on_fewer_steps_with_as_many_passes() -> None:
+    """`--explore-steps N`: f fitted on N random steps, with the env's passes over them."""
+    dynamics = fit(TaskEnv("CartPole-v1"), "random", 0, explore_steps=50)
+    assert len(dynamics.buffer) == 50
+    cfg = env_defaults("CartPole-v1")
+    assert dynamics.cfg.explore_fit_updates == cfg.explore_fit_updates * 50 // cfg.explore_steps

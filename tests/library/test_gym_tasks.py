@@ -120,14 +120,25 @@ def test_main_engine_power_changes_the_lander_motion():
     assert vy_after_main("mh") < vy_after_main("original") < vy_after_main("md")
 
 
-@pytest.mark.parametrize("env", [e for e, t in TASKS.items() if t.has_true_dynamics])
-def test_true_dynamics_reproduces_the_environment_step(env):
-    e = TaskEnv(env)
+@pytest.mark.parametrize(
+    "env, continuous",
+    [(e, None) for e, t in TASKS.items() if t.has_true_dynamics]
+    + [
+        (e, True)
+        for e, t in TASKS.items()
+        if t.has_true_dynamics and t.action_box > t.spec.action_dim
+    ],
+)
+def test_true_dynamics_reproduces_the_environment_step(env, continuous):
+    e = TaskEnv(env, continuous=continuous)
     dyn = e.true_dynamics()
     rng = np.random.default_rng(0)
     s = e.reset(seed=1)
     for _ in range(30):
-        a = int(rng.integers(e.spec.num_actions))
+        if e.spec.continuous:
+            a = rng.uniform(-1.0, 1.0, e.spec.action_dim)
+        else:
+            a = int(rng.integers(e.spec.num_actions))
         predicted = dyn(s, np.array([a]))[0]
         s2, _, terminated, truncated = e.step(a)
         np.testing.assert_allclose(predicted, s2, atol=1e-5)

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from taspl_core.envs.gym_tasks import TaskEnv
-from taspl_core.method.iidm import IIDM, ContinuousIIDM, fixed_prior, keep_unobserved, true_model
+from taspl_core.method.iidm import IIDM, fixed_prior, keep_unobserved, true_model
 from taspl_core.method.models import ForwardModel
 from taspl_core.method.task_spec import TaskSpec
 
@@ -89,18 +89,3 @@ def test_numpy_forward_matches_torch_and_scores_all_actions_at_once():
     with torch.no_grad():
         ref = fdm(torch.tensor(np.repeat(s[None], 3, 0), dtype=torch.float32), torch.arange(3))
     np.testing.assert_allclose(fdm.predict_all(s), ref.numpy(), rtol=1e-5, atol=1e-6)
-
-
-def test_continuous_iidm_samples_the_box_and_picks_the_closest():
-    spec = TaskSpec("line", ("x",), (0,), 1, (1.0,), (1.0,))
-    iidm = ContinuousIIDM(
-        spec,
-        lambda s, a: s + a,
-        low=[-1.0],
-        high=[1.0],
-        n_samples=256,
-        rng=np.random.default_rng(0),
-    )
-    a = iidm(np.array([0.0]), np.array([0.5]))
-    assert abs(a[0] - 0.5) < 0.05
-    assert -1.0 <= iidm(np.array([0.0]), np.array([9.0]))[0] <= 1.0

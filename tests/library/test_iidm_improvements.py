@@ -252,7 +252,9 @@ def test_angles_are_compared_the_short_way_round() -> None:
 def test_the_decision_timing_benchmark_runs_each_task_with_its_own_settings(capsys) -> None:
     from taspl_core.bench import iidm_timing
 
-    med, p99 = iidm_timing.time_decisions("taspl/ObjectPulling-v0", 50)
+    med, p99 = iidm_timing.time_task("taspl/ObjectPulling-v0", 50)
+    assert 0.0 < med <= p99
+    med, p99 = iidm_timing.time_task("Pendulum-v1", 50, continuous=True)  # the CEM's table
     assert 0.0 < med <= p99
 
 

@@ -9,8 +9,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.method.iidm import Action
 
-Act = Callable[[np.ndarray], int]
+Act = Callable[[np.ndarray], Action]
 
 
 @dataclass(frozen=True)

@@ -10,16 +10,16 @@ import numpy as np
 
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.dynamics import Dynamics, new_fdm
-from taspl_core.method.iidm import true_model
+from taspl_core.method.iidm import Action, true_model
 from taspl_core.method.models import FDM
 from taspl_core.method.settings import AgentConfig
 
-Step = tuple[np.ndarray, int, np.ndarray, bool]
+Step = tuple[np.ndarray, Action, np.ndarray, bool]
 """(s, a, s', whether s' ended its episode); s' as the env returns it."""
 
 
 def rollout(
-    env: TaskEnv, act: Callable[[np.ndarray], int], steps: int, seed: int
+    env: TaskEnv, act: Callable[[np.ndarray], Action], steps: int, seed: int
 ) -> Iterator[Step]:
     """`steps` steps of `act` from `env.reset(seed=seed)`, resetting wherever an episode ends."""
     s = env.reset(seed=seed)

@@ -32,8 +32,8 @@ from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.envs.run_config import TeacherConfig
 from taspl_core.method.task_spec import TaskSpec
 
-Expert = Callable[[np.ndarray], int]
-StepModel = Callable[[np.ndarray, int], np.ndarray]
+Expert = Callable[[np.ndarray], int | np.ndarray]
+StepModel = Callable[[np.ndarray, int | np.ndarray], np.ndarray]
 
 
 def cartpole_expert(s: np.ndarray) -> int:
@@ -71,18 +71,33 @@ def acrobot_expert(s: np.ndarray) -> int:
     return 0 if y1 + x0 * y1 + x1 * y0 > 0.0 else 2
 
 
-def lunarlander_expert(s: np.ndarray) -> int:
+def _lander_forces(s: np.ndarray) -> tuple[float, float]:
+    """The lander's wanted upward force fy and turning force ft."""
     x, y, vx, vy, angle, w, leg_l, leg_r = s
     if leg_l or leg_r:
-        fy, ft = -10.0 * vy - 1.0, 0.0
-    else:
-        fy = 5.5 * abs(x) - 10.0 * y - 10.0 * vy - 1.0
-        ft = -np.clip(5.0 * x + 10.0 * vx, -4.0, 4.0) + 10.0 * angle + 20.0 * w
+        return -10.0 * vy - 1.0, 0.0
+    fy = 5.5 * abs(x) - 10.0 * y - 10.0 * vy - 1.0
+    return fy, -np.clip(5.0 * x + 10.0 * vx, -4.0, 4.0) + 10.0 * angle + 20.0 * w
+
+
+def lunarlander_expert(s: np.ndarray) -> int:
+    fy, ft = _lander_forces(s)
     if abs(ft) <= 1.0 and fy <= 0.0:
         return 0
     if abs(ft) < fy:
         return 2
     return 1 if ft < 0.0 else 3
+
+
+def lunarlander_continuous_expert(s: np.ndarray) -> np.ndarray:
+    """The same forces as throttles of the continuous lander: main engine fy (it fires
+    above 0), side engines ft (they fire beyond +-0.5)."""
+    return np.clip(_lander_forces(s), -1.0, 1.0)
+
+
+def _signed(expert: Expert, positive: int) -> Callable[[np.ndarray], np.ndarray]:
+    """A bang-bang discrete expert as a continuous one: full action one way or the other."""
+    return lambda s: np.array([1.0 if expert(s) == positive else -1.0])
 
 
 EXPERTS: dict[str, Expert] = {
@@ -92,13 +107,20 @@ EXPERTS: dict[str, Expert] = {
     "Acrobot-v1": acrobot_expert,
     "LunarLander-v3": lunarlander_expert,
 }
+CONTINUOUS_EXPERTS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "Pendulum-v1": _signed(pendulum_expert, 4),
+    "MountainCarContinuous-v0": _signed(mountaincar_expert, 2),
+    "LunarLanderContinuous-v3": lunarlander_continuous_expert,
+}
+"""The experts of the tasks run with continuous actions, in [-1, 1] per action value."""
 
 
 def expert_of(env: TaskEnv) -> Expert:
-    """The expert acting in `env`: the closed-form one, or the task's own (a robot task's)."""
+    """The expert acting in `env`: the closed-form one (for its actions, discrete or
+    continuous), or the task's own (a robot task's)."""
     if env.task.make_expert is not None:
         return env.task.make_expert(env)
-    return EXPERTS[env.task.env_id]
+    return (CONTINUOUS_EXPERTS if env.spec.continuous else EXPERTS)[env.task.env_id]
 
 
 class MeanEffectModel:
@@ -106,24 +128,39 @@ class MeanEffectModel:
 
     The teacher's picture of a task whose simulator cannot be stepped from a
     given state (LunarLander's Box2D world): "the main engine pushes up, the
-    left engine turns right", as a person would know it.
+    left engine turns right", as a person would know it. A continuous action is
+    pictured by the bin of a `bins`-per-value grid over its box that it falls in: 4
+    bins, whose edges -0.5, 0 and 0.5 are where the lander's engines switch on and off
+    (`steps` random steps for a discrete set, more for a box's many bins).
     """
 
-    def __init__(self, env: TaskEnv, steps: int = 3000, seed: int = 0):
+    def __init__(self, env: TaskEnv, steps: int = 3000, seed: int = 0, bins: int = 4):
         rng = np.random.default_rng(seed)
-        sums = np.zeros((env.spec.num_actions, env.spec.state_dim))
-        counts = np.zeros(env.spec.num_actions)
+        self.spec, self.bins = env.spec, bins
+        cells = bins**env.spec.action_dim if env.spec.continuous else env.spec.num_actions
+        sums = np.zeros((cells, env.spec.state_dim))
+        counts = np.zeros(cells)
         s = env.reset(seed=seed)
-        for _ in range(steps):
-            a = int(rng.integers(env.spec.num_actions))
+        # a box's bins: about 750 steps each, as the discrete lander's 4 actions get
+        for _ in range(steps * cells // 4 if env.spec.continuous else steps):
+            if env.spec.continuous:
+                a = rng.uniform(-1.0, 1.0, env.spec.action_dim)
+            else:
+                a = int(rng.integers(env.spec.num_actions))
             s2, _, terminated, truncated = env.step(a)
-            sums[a] += s2 - s
-            counts[a] += 1
+            sums[self._cell(a)] += s2 - s
+            counts[self._cell(a)] += 1
             s = env.reset() if terminated or truncated else s2
         self.delta = sums / np.maximum(counts, 1)[:, None]
 
-    def __call__(self, s: np.ndarray, a: int) -> np.ndarray:
-        return s + self.delta[a]
+    def _cell(self, a: int | np.ndarray) -> int:
+        if not self.spec.continuous:
+            return int(a)
+        index = np.clip(((np.asarray(a) + 1.0) / 2.0 * self.bins).astype(int), 0, self.bins - 1)
+        return int(np.ravel_multi_index(index, (self.bins,) * self.spec.action_dim))
+
+    def __call__(self, s: np.ndarray, a: int | np.ndarray) -> np.ndarray:
+        return s + self.delta[self._cell(a)]
 
 
 def step_model(env: TaskEnv) -> StepModel:
@@ -157,30 +194,40 @@ class StateSpaceTeacher:
         self.band = cfg.dead_band * np.asarray(dead_band)[self.observed]
         self.t = 0
         self.corrections = 0
+        self.choices: list = list(range(spec.num_actions))
+        """The actions the teacher weighs: every discrete one, or a grid over the box (the
+        experts' own full pushes, +-1, are on it)."""
+        if spec.continuous:
+            if cfg.action_grid < 2:
+                raise ValueError(f"action_grid is 2 or more levels a value, not {cfg.action_grid}")
+            levels = np.linspace(-1.0, 1.0, cfg.action_grid)
+            grid = np.meshgrid(*[levels] * spec.action_dim, indexing="ij")
+            self.choices = list(np.stack([g.ravel() for g in grid], axis=1))
 
-    def wanted(self, s: np.ndarray) -> int:
+    def wanted(self, s: np.ndarray) -> int | np.ndarray:
         """The action b the teacher wants at `s` (the expert's motion, as near as this env
         allows): playing it is the teacher's own policy, the most its pupil can learn."""
         return self._best(s)[0]
 
-    def _best(self, s: np.ndarray) -> tuple[int, np.ndarray]:
+    def _best(self, s: np.ndarray) -> tuple[int | np.ndarray, np.ndarray]:
+        """b among the teacher's choices, and the next observation it gives in this env."""
         desired = self.desired(s, self.expert(s))[self.observed]
-        outcomes = np.array([self.actual(s, a) for a in range(self.spec.num_actions)])
-        outcomes = outcomes[:, self.observed]
-        return int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1))), outcomes
+        outcomes = np.array([self.actual(s, a) for a in self.choices])[:, self.observed]
+        best = int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1)))
+        return self.choices[best], outcomes[best]
 
     def probability(self) -> float:
         return self.cfg.p0 * float(np.exp(-self.cfg.beta * self.t))
 
-    def __call__(self, s: np.ndarray, a_agent: int) -> np.ndarray:
+    def __call__(self, s: np.ndarray, a_agent: int | np.ndarray) -> np.ndarray:
         """h for this step (all zeros when silent); advances the teacher's clock."""
         attentive = self.rng.random() < self.probability()
         self.t += 1
         h = np.zeros(self.observed.size, dtype=np.int8)
         if not attentive:
             return h
-        best, outcomes = self._best(s)
-        diff = outcomes[best] - outcomes[a_agent]
+        _, wanted = self._best(s)
+        diff = wanted - self.actual(s, a_agent)[self.observed]
         h = (np.sign(diff) * (np.abs(diff) > self.band)).astype(np.int8)
         if h.any():
             self.corrections += 1

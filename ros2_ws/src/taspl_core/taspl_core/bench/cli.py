@@ -36,6 +36,7 @@ from taspl_core.bench.backends import (
 )
 from taspl_core.bench.runner import ALGORITHMS, RunSpec, Variant
 from taspl_core.envs.gym_tasks import ORIGINAL, env_names, get_task, parse_sets
+from taspl_core.method.agent import IIDMS
 from taspl_core.method.dynamics import FDM_STRATEGIES
 
 QUICK = {"teach_steps": 300, "reuse_steps": 100, "eval_episodes": 1, "explore_fit_updates": 500}
@@ -46,6 +47,7 @@ COLUMNS = [
     "env",
     "variant",
     "fdm",
+    "iidm",
     "seed",
     "final_return",
     "steps_to_return",
@@ -130,6 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--address", help="with --backend ray: an existing Ray cluster (HOST:PORT or 'auto')"
     )
+    p.add_argument(
+        "--iidm",
+        choices=IIDMS,
+        help="the IIDM's search (AgentConfig.iidm): discrete, each action of the task's set "
+        "(the default of the tasks that have one); cem, the task's continuous action box",
+    )
     p.add_argument("--quick", action="store_true", help=f"short runs for CI: {QUICK}")
     p.add_argument("--teach-steps", type=int, help="override the env's teaching steps")
     p.add_argument("--reuse-steps", type=int, help="override the env's reuse steps")
@@ -168,7 +176,7 @@ def _variants(env: str, names: list[str], sets: dict[str, float]) -> tuple[Varia
 def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     overrides: dict[str, object] = dict(QUICK) if args.quick else {}
     overrides |= parse_agent_settings(args.agent)
-    for key in ("teach_steps", "reuse_steps", "eval_episodes"):
+    for key in ("teach_steps", "reuse_steps", "eval_episodes", "iidm"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
     sets = parse_sets(_split(args.set))

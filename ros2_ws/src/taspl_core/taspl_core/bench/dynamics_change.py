@@ -51,8 +51,11 @@ def teach(env: str, seed: int) -> tuple:
     torch.manual_seed(seed)
     cfg = env_defaults(env)
     spec = RunSpec("piloting", env, "offline", seed)
-    ctx = Context(spec, cfg, np.random.default_rng(seed), TaskEnv(env))
-    (policy, fdm), result = ALGORITHMS["piloting"].teach(ctx, TaskEnv(env), TaskEnv(env))
+    box = cfg.continuous_actions
+    ctx = Context(spec, cfg, np.random.default_rng(seed), TaskEnv(env, continuous=box))
+    (policy, fdm), result = ALGORITHMS["piloting"].teach(
+        ctx, TaskEnv(env, continuous=box), TaskEnv(env, continuous=box)
+    )
     return policy, fdm, result
 
 
@@ -100,7 +103,8 @@ class Stream:
     def executing(cls, env_id: str, policy, fdm, seed: int, **settings: object) -> Stream:
         """The learner's agent (as the node makes it, the taught models loaded) executing,
         with `settings` (flat names) beside the task's defaults."""
-        env, cfg = TaskEnv(env_id), env_defaults(env_id, **settings)
+        cfg = env_defaults(env_id, **settings)
+        env = TaskEnv(env_id, continuous=cfg.continuous_actions)
         scales = env.task.state_scale, env.task.delta_scale
         agent = PilotingAgent.create(env.spec, *scales, cfg, seed, mode="execute")
         agent.adopt(copy.deepcopy(policy), copy.deepcopy(fdm))

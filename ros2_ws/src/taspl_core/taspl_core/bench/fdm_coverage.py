@@ -1,6 +1,6 @@
 """How well an FDM fitted on random play predicts where a policy goes.
 
-    python -m taspl_core.bench.fdm_coverage [--env LunarLander-v3] [--seeds 5]
+    python -m taspl_core.bench.fdm_coverage [--env LunarLander-v3] [--seeds 5] [--explore-steps N]
 
 The offline FDM strategy fits f on N_e random-policy steps before the policy
 acts, so a policy reused in a changed environment acts at step 0 with an f
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Literal, get_args
 
 import numpy as np
@@ -34,7 +35,7 @@ import torch
 
 from taspl_core.algorithms.demonstrations import NoisyExpert
 from taspl_core.algorithms.rollout import dynamics_for, explore, rollout
-from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names
+from taspl_core.envs.gym_tasks import TASKS, TaskEnv, env_defaults, env_names
 from taspl_core.method.dynamics import Dynamics
 from taspl_core.method.iidm import IIDM
 
@@ -61,10 +62,13 @@ def transitions(env: TaskEnv, play: Play, steps: int, seed: int) -> Transitions:
     return tuple(np.array(column) for column in zip(*rows, strict=True))
 
 
-def fit(env: TaskEnv, play: Play, seed: int) -> Dynamics:
+def fit(env: TaskEnv, play: Play, seed: int, explore_steps: int | None = None) -> Dynamics:
     """f as the offline strategy fits it: on its own N_e random steps, or on N_e of the
-    noisy expert's."""
+    noisy expert's (`explore_steps` in place of N_e: as many passes over fewer steps)."""
     cfg = env_defaults(env.task.env_id)
+    if explore_steps is not None:
+        updates = max(1, cfg.explore_fit_updates * explore_steps // max(cfg.explore_steps, 1))
+        cfg = replace(cfg, explore_steps=explore_steps, explore_fit_updates=updates)
     torch.manual_seed(seed)
     dynamics = dynamics_for(env, "offline", cfg, np.random.default_rng(seed))
     act = None if play == "random" else behaviour(env, play, np.random.default_rng(seed))
@@ -119,10 +123,18 @@ def dim_errors(env: TaskEnv, dynamics: Dynamics, held_out: Transitions) -> np.nd
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", default="LunarLander-v3", choices=env_names())
+    discrete = [n for n in env_names() if n not in TASKS or not TASKS[n].spec.continuous]
+    parser.add_argument("--env", default="LunarLander-v3", choices=discrete)
     parser.add_argument("--seeds", type=int, default=5, help="f's fitted per kind of play")
     parser.add_argument("--steps", type=int, default=3000, help="held-out steps of each play")
+    parser.add_argument(
+        "--explore-steps",
+        type=int,
+        help="steps f is fitted on, with as many passes over them (default: the env's N_e)",
+    )
     args = parser.parse_args(argv)
+    if args.explore_steps is not None and args.explore_steps < 1:
+        parser.error("--explore-steps takes 1 or more")
     torch.set_num_threads(1)
     env = TaskEnv(args.env)
     held_out = {play: transitions(env, play, args.steps, 10_000) for play in PLAYS}
@@ -135,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
         results = []
         fitted[fitted_on] = []
         for seed in range(args.seeds):
-            dynamics = fit(env, fitted_on, seed)
+            dynamics = fit(env, fitted_on, seed, args.explore_steps)
             fitted[fitted_on].append(dynamics)
             results.append([v for p in PLAYS for v in score(env, dynamics, held_out[p])])
             print(f"| {fitted_on} | {seed} | {' | '.join(f'{v:.2f}' for v in results[-1])} |")

@@ -1,6 +1,6 @@
 """How well any policy can do on Pendulum-v1 with the bench's five torque levels.
 
-    python -m taspl_core.bench.pendulum_optimum [--variant all]
+    python -m taspl_core.bench.pendulum_optimum [--variant all] [--torque-levels 41]
 
 Table I's Pendulum return (-86.63) is better than the closed-form expert the
 simulated teacher is built on, and better than any policy of this action set
@@ -15,7 +15,8 @@ plays is what a policy achieves. With --variant it does the same in each
 changed environment, from the starts the bench evaluates the reused policy on,
 beside Table I's return for it. The starts are those of a bench run with
 seeds 0..runs-1 and the default --eval-episodes (no --seed-offset, --quick or
---set, which change them).
+--set, which change them). With --torque-levels N the action set is N torques evenly
+over [-max, max]: a fine grid stands for the continuous torque of `bench --iidm cem`.
 """
 
 from __future__ import annotations
@@ -25,9 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taspl_core.algorithms.evaluation import eval_seeds
 from taspl_core.algorithms.teachers import make_teacher, pendulum_expert
-from taspl_core.bench.runner import Variant, reuse_seed
+from taspl_core.bench.runner import evaluation_starts
 from taspl_core.envs.gym_tasks import ORIGINAL, TaskEnv, env_defaults, get_task
 from taspl_core.envs.run_config import TeacherConfig
 
@@ -52,9 +52,10 @@ class PendulumModel:
     steps: int
 
     @classmethod
-    def of(cls, env: TaskEnv) -> PendulumModel:
+    def of(cls, env: TaskEnv, levels: tuple[float, ...] | None = None) -> PendulumModel:
+        """The model of `env` with torques at `levels` (default: the bench's five)."""
         sim = env.unwrapped
-        levels = get_task(ENV).action_levels
+        levels = get_task(ENV).action_levels if levels is None else levels
         torques = tuple(env.params["actuator_gain"] * sim.max_torque * a for a in levels)
         steps = env.env.spec.max_episode_steps
         return cls(sim.g, sim.m, sim.l, sim.dt, sim.max_speed, torques, steps)
@@ -117,8 +118,10 @@ class GridPolicy:
         return int(np.argmin(q))
 
 
-def play(act, starts: list[int], variant: str = ORIGINAL) -> np.ndarray:
-    env = TaskEnv(ENV, variant)
+def play(act, starts: list[int], variant: str = ORIGINAL, continuous: bool = False) -> np.ndarray:
+    """The return of `act(obs, t)` from each start (a torque level's index, or with
+    `continuous` a torque in units of the limit)."""
+    env = TaskEnv(ENV, variant, continuous=continuous)
     returns = []
     for seed in starts:
         s, total, done, t = env.reset(seed=seed), 0.0, False, 0
@@ -127,6 +130,15 @@ def play(act, starts: list[int], variant: str = ORIGINAL) -> np.ndarray:
             total, done, t = total + r, terminated or truncated, t + 1
         returns.append(total)
     return np.array(returns)
+
+
+def play_optimum(
+    optimum: GridPolicy, starts: list[int], variant: str, levels: tuple[float, ...] | None
+) -> np.ndarray:
+    """The DP's policy played from `starts`: a bench level's index, or a grid's torque."""
+    if levels is None:
+        return play(optimum, starts, variant)
+    return play(lambda s, t: np.array([levels[optimum(s, t)]]), starts, variant, True)
 
 
 def teacher_policy(variant: str = ORIGINAL):
@@ -142,14 +154,9 @@ def _stats(x: np.ndarray) -> str:
     return f"{x.mean():.1f} ± {x.std():.1f}"
 
 
-def reuse_starts(variant: str, runs: int, episodes: int) -> list[int]:
-    """The reset seeds of the bench's evaluations of a policy reused in `variant`."""
-    return [
-        s for run in range(runs) for s in eval_seeds(reuse_seed(run, Variant(variant)), episodes)
-    ]
-
-
-def _variants_table(names: list[str], runs: int, episodes: int) -> None:
+def _variants_table(
+    names: list[str], runs: int, episodes: int, levels: tuple[float, ...] | None
+) -> None:
     """The optimum and the teacher's own return in each environment, from the starts the
     bench evaluates on there, beside the bench's target."""
     print(
@@ -159,14 +166,10 @@ def _variants_table(names: list[str], runs: int, episodes: int) -> None:
     print("|---|---|---|---|---|---|---|")
     for name in names:
         env = TaskEnv(ENV, name)
-        optimum = GridPolicy(PendulumModel.of(env))
-        starts = (
-            [s for run in range(runs) for s in eval_seeds(run, episodes)]
-            if name == ORIGINAL
-            else reuse_starts(name, runs, episodes)
-        )
+        optimum = GridPolicy(PendulumModel.of(env, levels))
+        starts = evaluation_starts(name, runs, episodes)
         estimate = np.array([optimum.value(env.reset(seed=s)) for s in starts])
-        played = play(optimum, starts, name)
+        played = play_optimum(optimum, starts, name, levels)
         teacher = play(teacher_policy(name), starts, name)
         target = env_defaults(ENV).target(name)
         print(
@@ -182,7 +185,15 @@ def main() -> None:
     parser.add_argument(
         "--variant", nargs="*", default=[], help="changed environments too ('all' for every one)"
     )
+    parser.add_argument(
+        "--torque-levels",
+        type=int,
+        help="N torques evenly over [-max, max] (default: the bench's five levels)",
+    )
     args = parser.parse_args()
+    if args.torque_levels is not None and args.torque_levels < 2:
+        parser.error("--torque-levels takes 2 or more")
+    levels = None if args.torque_levels is None else tuple(np.linspace(-1, 1, args.torque_levels))
     known = list(get_task(ENV).variants)
     variants = (
         [ORIGINAL, *(v for v in known if v != ORIGINAL)]
@@ -193,16 +204,22 @@ def main() -> None:
     if unknown:
         parser.error(f"unknown variant {unknown[0]!r}; valid: {ORIGINAL}, {', '.join(known)}")
     env = TaskEnv(ENV)
-    optimum = GridPolicy(PendulumModel.of(env))
+    model = PendulumModel.of(env, levels)
+    optimum = GridPolicy(model)
     zero = get_task(ENV).action_levels.index(0.0)
     episodes = env_defaults(ENV).eval_episodes
-    columns = ([s for run in range(args.runs) for s in eval_seeds(run, episodes)], list(range(100)))
-    print("| policy (5 torque levels) | bench evaluation starts | 100 random starts |")
+    columns = (evaluation_starts(ORIGINAL, args.runs, episodes), list(range(100)))
+    print(
+        f"| policy ({len(model.torques)} torque levels) | bench evaluation starts | 100 random starts |"
+    )
     print("|---|---|---|")
     estimates = [np.array([optimum.value(env.reset(seed=s)) for s in c]) for c in columns]
     print(f"| dynamic programming, its value estimate | {' | '.join(map(_stats, estimates))} |")
+    print(
+        "| dynamic programming, played | "
+        f"{' | '.join(_stats(play_optimum(optimum, c, ORIGINAL, levels)) for c in columns)} |"
+    )
     for name, act in (
-        ("dynamic programming, played", optimum),
         ("closed-form expert (the teacher's)", lambda s, t: pendulum_expert(s)),
         ("the teacher's own policy (its pupil's ceiling)", teacher_policy()),
         ("zero torque", lambda s, t: zero),
@@ -210,7 +227,7 @@ def main() -> None:
         print(f"| {name} | {' | '.join(_stats(play(act, c)) for c in columns)} |")
     if variants:
         print()
-        _variants_table(variants, args.runs, episodes)
+        _variants_table(variants, args.runs, episodes, levels)
 
 
 if __name__ == "__main__":

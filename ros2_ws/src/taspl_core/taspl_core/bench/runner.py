@@ -20,11 +20,13 @@ import torch
 
 from taspl_core.algorithms import bco, ilpo, modified_tips, offline_taspl, piloting, tips
 from taspl_core.algorithms.demonstrations import collect_state_demos
+from taspl_core.algorithms.evaluation import eval_seeds
 from taspl_core.algorithms.piloting import Result
 from taspl_core.algorithms.rollout import dynamics_for
 from taspl_core.algorithms.teachers import make_teacher
 from taspl_core.envs.gym_tasks import ORIGINAL, TaskEnv, env_defaults, get_task, resolve_params
 from taspl_core.envs.run_config import EnvDefaults
+from taspl_core.method.agent import check_iidm
 from taspl_core.method.dynamics import check_strategy
 
 
@@ -69,11 +71,18 @@ class RunSpec:
     def validate(self) -> RunSpec:
         check_algorithm(self.algorithm)
         task = get_task(self.env)
-        env_defaults(self.env, **self.overrides)
+        cfg = env_defaults(self.env, **self.overrides)
+        boxed = cfg.continuous_actions and task.action_box and not task.spec.continuous
+        check_iidm(task.spec.with_continuous_actions(task.action_box) if boxed else task.spec, cfg)
+        if cfg.continuous_actions and self.algorithm not in CONTINUOUS_ALGORITHMS:
+            raise ValueError(
+                f"{self.algorithm} chooses among discrete actions; with iidm 'cem' run one of: "
+                f"{', '.join(CONTINUOUS_ALGORITHMS)}"
+            )
         for strategy in (self.fdm, self.changed_fdm):
             check_strategy(strategy)
             if strategy == "true" and not task.has_true_dynamics:
-                TaskEnv(self.env).true_dynamics()
+                TaskEnv(self.env, continuous=cfg.continuous_actions).true_dynamics()
         for v in self.variants:
             resolve_params(self.env, v.name, v.overrides)
         return self
@@ -104,6 +113,7 @@ def _row(spec: RunSpec, cfg: EnvDefaults, variant: str, result, teach) -> dict:
         "env": spec.env,
         "variant": variant,
         "fdm": fdm,
+        "iidm": cfg.iidm,
         "seed": spec.seed,
         "final_return": round(result.curve.final(), 3),
         "steps_to_return": "" if steps_to is None else steps_to,
@@ -258,9 +268,23 @@ its latent policy and model and learns its action remapping anew there; modified
 retrains its state-action policy there from its pi_o (Alg. 8), no teacher."""
 
 
+CONTINUOUS_ALGORITHMS = ("piloting",)
+"""What runs with the continuous IIDM: the others learn a state-action policy, an IDM or
+latent actions over a discrete set."""
+
+
 def reuse_seed(run_seed: int, variant: Variant) -> int:
     """The reuse phase's seed: fixed by run seed and variant, whatever else the grid holds."""
     return run_seed + 1000 * (1 + zlib.crc32(variant.label.encode()) % 100_000)
+
+
+def evaluation_starts(variant: str, runs: int, episodes: int) -> list[int]:
+    """The reset seeds of the bench's evaluations in `variant` over runs 0..runs-1 (the
+    teaching phase's in the original, the reuse phase's in a changed environment)."""
+    seeds = [
+        run if variant == ORIGINAL else reuse_seed(run, Variant(variant)) for run in range(runs)
+    ]
+    return [s for seed in seeds for s in eval_seeds(seed, episodes)]
 
 
 def _fdm_label(spec: RunSpec, changed: bool) -> str:
@@ -280,15 +304,18 @@ def run(spec: RunSpec) -> RunOutput:
     torch.manual_seed(spec.seed)
     algo = ALGORITHMS[spec.algorithm]
     cfg = env_defaults(spec.env, **spec.overrides)
-    ctx = Context(spec, cfg, np.random.default_rng(spec.seed), TaskEnv(spec.env))
-    state, teach = algo.teach(ctx, TaskEnv(spec.env), TaskEnv(spec.env))
+    box = cfg.continuous_actions
+    ctx = Context(spec, cfg, np.random.default_rng(spec.seed), TaskEnv(spec.env, continuous=box))
+    state, teach = algo.teach(
+        ctx, TaskEnv(spec.env, continuous=box), TaskEnv(spec.env, continuous=box)
+    )
     after_teaching = torch.get_rng_state()
     rows = [_row(spec, cfg, ORIGINAL, teach, teach)]
     curves = [_curve(spec, ORIGINAL, teach)]
     for variant in spec.variants:
         torch.set_rng_state(after_teaching)  # new models' weights as if it were the only variant
-        changed = TaskEnv(spec.env, variant.name, variant.overrides)
-        changed_eval = TaskEnv(spec.env, variant.name, variant.overrides)
+        changed = TaskEnv(spec.env, variant.name, variant.overrides, box)
+        changed_eval = TaskEnv(spec.env, variant.name, variant.overrides, box)
         result = algo.reuse(ctx, state, changed, changed_eval, reuse_seed(spec.seed, variant))
         rows.append(_row(spec, cfg, variant.name, result, teach) | {"variant": variant.label})
         curves.append(_curve(spec, variant.label, result))

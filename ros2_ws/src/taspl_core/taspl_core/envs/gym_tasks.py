@@ -18,7 +18,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -58,6 +58,13 @@ class GymTask:
     dead_band: tuple[float, ...] = field(default_factory=tuple)
     action_levels: tuple[float, ...] = field(default_factory=tuple)
     """For a discretised continuous action: the value of each action index."""
+    action_box: int = 0
+    """Values of the env's native continuous action (0: it has none). The task then also
+    runs with continuous actions (`TaskEnv(continuous=True)`), each in [-1, 1], scaled by
+    `action_gain` as its discrete levels are."""
+    action_gain: Callable[[dict[str, float]], float] | None = None
+    """What one unit of action is in the env's own units, from the physics parameters
+    (Pendulum: the torque limit times the actuator's sign); None: 1."""
     has_true_dynamics: bool = True
     make: Callable[[str, dict[str, float]], gym.Env] | None = None
     """Builds the env of (variant, params) itself, for tasks whose physics are fixed at
@@ -70,6 +77,10 @@ class GymTask:
     teachers.StateSpaceTeacher (the robot tasks: the graph's oracle)."""
     defaults: EnvDefaults | None = None
     """The task's EnvDefaults, for tasks not in ENV_DEFAULTS."""
+
+    def __post_init__(self) -> None:
+        if self.action_levels and self.action_gain is None:
+            raise ValueError(f"{self.env_id}: action_levels need the action_gain that scales them")
 
 
 def _cartpole_spec() -> TaskSpec:
@@ -110,6 +121,20 @@ def _pendulum_spec() -> TaskSpec:
         weights=(0.0, 0.0, 1 / e_o[2]),
         action_values=tuple((v,) for v in _PENDULUM_LEVELS),
     )
+
+
+def _pendulum_gain(params: dict[str, float]) -> float:
+    return params["actuator_gain"] * params["max_torque"]
+
+
+def _mountaincar_continuous_spec() -> TaskSpec:
+    return replace(
+        _mountaincar_spec(), name="MountainCarContinuous-v0", num_actions=0, action_dim=1
+    )
+
+
+def _lunar_continuous_spec() -> TaskSpec:
+    return replace(_lunar_spec(), name="LunarLanderContinuous-v3", num_actions=0, action_dim=2)
 
 
 def _acrobot_spec() -> TaskSpec:
@@ -194,6 +219,8 @@ TASKS: dict[str, GymTask] = {
         delta_scale=(0.2, 0.2, 0.8),
         dead_band=(0.009, 0.012, 0.15),
         action_levels=_PENDULUM_LEVELS,
+        action_box=1,
+        action_gain=_pendulum_gain,
     ),
     "Acrobot-v1": GymTask(
         env_id="Acrobot-v1",
@@ -248,6 +275,23 @@ TASKS: dict[str, GymTask] = {
         has_true_dynamics=False,
     ),
 }
+# The twins with the envs' native continuous actions (thesis §4 names the discrete IIDM's
+# limit; `AgentConfig.iidm` 'cem' searches their boxes): the same states, weights, scales and
+# variants as the discrete twins.
+TASKS["MountainCarContinuous-v0"] = replace(
+    TASKS["MountainCar-v0"],
+    env_id="MountainCarContinuous-v0",
+    spec=_mountaincar_continuous_spec(),
+    params={"power": 0.0015},
+    variants={"fn": ("force on the car negative, f = -1", {"power": -0.0015})},
+    action_box=1,
+)
+TASKS["LunarLanderContinuous-v3"] = replace(
+    TASKS["LunarLander-v3"],
+    env_id="LunarLanderContinuous-v3",
+    spec=_lunar_continuous_spec(),
+    action_box=2,
+)
 
 
 PLUGIN_GROUP = "taspl_core.bench_tasks"
@@ -416,6 +460,18 @@ ENV_DEFAULTS: dict[str, EnvDefaults] = {
 }
 
 
+# The continuous twins learn as their discrete twins do, their IIDM the CEM. LunarLander's
+# return is its discrete twin's (a throttled engine burns less fuel), so it keeps Table I's
+# targets. MountainCarContinuous's is not (it pays 0.1 a^2 a step and earns 100 at the goal,
+# not -1 a step): its targets are 10 % from the simulated teacher's own return on the
+# bench's starts, as Pendulum's (92.1 original, 91.7 fn: docs/benchmarks.md, "Continuous
+# actions").
+ENV_DEFAULTS["MountainCarContinuous-v0"] = replace(
+    ENV_DEFAULTS["MountainCar-v0"], iidm="cem", target_return=82.9, variant_targets={"fn": 82.5}
+)
+ENV_DEFAULTS["LunarLanderContinuous-v3"] = replace(ENV_DEFAULTS["LunarLander-v3"], iidm="cem")
+
+
 def env_defaults(env: str, **overrides: object) -> EnvDefaults:
     """The run settings of `env` (Table 5-1 for the classics, a plugin task's own), with
     keyword overrides (e.g. teach_steps=300)."""
@@ -440,7 +496,7 @@ def _apply_params(env_id: str, unwrapped: gym.Env, params: dict[str, float]) -> 
                 unwrapped.AVAIL_TORQUE = [-value, 0.0, value]
             else:
                 setattr(unwrapped, key, value)
-    elif env_id in ("MountainCar-v0", "Pendulum-v1"):
+    elif env_id in ("MountainCar-v0", "MountainCarContinuous-v0", "Pendulum-v1"):
         for key, value in params.items():
             if key != "actuator_gain":
                 setattr(unwrapped, key, value)
@@ -460,12 +516,25 @@ def _lunar_constants(params: dict[str, float]) -> Iterator[None]:
 
 
 class TaskEnv:
-    """A Gymnasium env with changed physics, indexed discrete actions and float64 states."""
+    """A Gymnasium env with changed physics, float64 states and indexed discrete actions
+    or continuous ones in [-1, 1] (`continuous`: True the task's action box, False its
+    discrete set, None whichever the task is registered with)."""
 
-    def __init__(self, env: str, variant: str = ORIGINAL, overrides: dict | None = None):
+    def __init__(
+        self,
+        env: str,
+        variant: str = ORIGINAL,
+        overrides: dict | None = None,
+        continuous: bool | None = None,
+    ):
         self.task = get_task(env)
         self.variant = variant
         self.params = resolve_params(env, variant, overrides)
+        native = self.task.spec.continuous
+        if continuous and not native and not self.task.action_box:
+            raise ValueError(f"{env} has discrete actions only: no action box to search")
+        if continuous is False and native:
+            raise ValueError(f"{env} has continuous actions only: search its box (iidm 'cem')")
         if self.task.make is not None:
             self.env = self.task.make(variant, self.params)
             # A robot task's spec is its geometry's own: n(s) asks for the string it has.
@@ -474,20 +543,25 @@ class TaskEnv:
             self.env = gym.make(self.task.env_id, disable_env_checker=True)
             _apply_params(self.task.env_id, self.env.unwrapped, self.params)
             self.spec = self.task.spec
+        if continuous and not native:
+            self.spec = self.spec.with_continuous_actions(self.task.action_box)
+        gain = self.task.action_gain
+        self._gain = 1.0 if gain is None else gain(self.params)
         self.unwrapped = self.env.unwrapped
         self.episode_metric = float("nan")
         """The task's own measure of the episode that just ended (robot tasks), else NaN."""
 
     def _context(self) -> contextlib.AbstractContextManager:
-        if self.task.env_id == "LunarLander-v3":
+        if self.task.env_id.startswith("LunarLander"):
             return _lunar_constants(self.params)
         return contextlib.nullcontext()
 
-    def env_action(self, a: int) -> int | np.ndarray:
-        """Action index -> what the Gymnasium env takes."""
+    def env_action(self, a: int | np.ndarray) -> int | np.ndarray:
+        """Action index, or continuous action in [-1, 1] -> what the Gymnasium env takes."""
+        if self.spec.continuous:
+            return np.asarray(a, dtype=np.float32).reshape(self.spec.action_dim) * self._gain
         if self.task.action_levels:
-            gain = self.params["actuator_gain"] * self.params["max_torque"]
-            return np.array([gain * self.task.action_levels[a]], dtype=np.float32)
+            return np.array([self._gain * self.task.action_levels[a]], dtype=np.float32)
         return int(a)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
@@ -495,7 +569,7 @@ class TaskEnv:
             obs, _ = self.env.reset(seed=seed)
         return np.asarray(obs, dtype=np.float64)
 
-    def step(self, a: int) -> tuple[np.ndarray, float, bool, bool]:
+    def step(self, a: int | np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
         with self._context():
             obs, reward, terminated, truncated, info = self.env.step(self.env_action(a))
         self.episode_metric = float(info.get("episode_metric", np.nan))
@@ -539,12 +613,13 @@ class ClassicTrueDynamics:
 
     def __call__(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
         s = np.atleast_2d(s)
-        a = np.broadcast_to(np.asarray(a), (s.shape[0],))
+        spec = self._source.spec
+        a = np.broadcast_to(np.asarray(a), (s.shape[0], *((spec.action_dim,) * spec.continuous)))
         out = np.empty_like(s, dtype=np.float64)
         for i in range(s.shape[0]):
             self._sim.state = self._to_state(s[i])
             if hasattr(self._sim, "steps_beyond_terminated"):
                 self._sim.steps_beyond_terminated = None
-            obs = self._sim.step(self._source.env_action(int(a[i])))[0]
+            obs = self._sim.step(self._source.env_action(a[i] if spec.continuous else int(a[i])))[0]
             out[i] = obs
         return out

@@ -25,6 +25,9 @@ class TeacherConfig:
         "larger, fewer corrections: a scale on GymTask.dead_band for the classics; "
         "the oracle's band as a fraction of e_o for the robot tasks",
     )
+    action_grid: int = setting(
+        21, "a continuous action: levels per value among which it finds the motion it wants"
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

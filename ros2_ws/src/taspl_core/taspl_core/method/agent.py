@@ -43,19 +43,20 @@ from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
 from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
 from taspl_core.method.dynamics import Dynamics, new_fdm
-from taspl_core.method.iidm import IIDM, AllActionsModel
+from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
 from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
 
 MODES = ("explore", "teach", "execute", "relearn_dynamics")
+IIDMS = ("discrete", "cem")
 POLICY_FILE = "policy.pt"
 DYNAMICS_FILE = "dynamics.pt"
 
 
 @dataclass
 class Decision:
-    action: int
+    action: Action
     o_des: np.ndarray
     corrected: bool = False
 
@@ -86,18 +87,50 @@ def uncertainty_weight(cfg: AgentConfig, mode: str) -> float:
     return -cfg.disagreement_bonus if mode == "relearn_dynamics" else cfg.uncertainty_penalty
 
 
-def iidm_for(spec: TaskSpec, model: AllActionsModel, cfg: AgentConfig, mode: str = "teach") -> IIDM:
-    """The IIDM as the settings ask (null target, horizon, uncertainty weight in `mode`), for
-    the agent and for the algorithms that choose actions through f beside it (TIPS)."""
+def iidm_for(
+    spec: TaskSpec,
+    model: ActionsModel,
+    cfg: AgentConfig,
+    mode: str = "teach",
+    rng: np.random.Generator | None = None,
+) -> IIDM:
+    """The IIDM as the settings ask (search, null target, horizon, uncertainty weight in
+    `mode`), for the agent and for the algorithms that choose actions through f beside it
+    (TIPS); `rng` draws the CEM's candidates."""
     if cfg.null_target not in ("state", "steer"):
         raise ValueError(f"null_target is 'state' or 'steer', not {cfg.null_target!r}")
-    return IIDM(
+    check_iidm(spec, cfg)
+    common = {
+        "steer": cfg.null_target == "steer",
+        "horizon": cfg.iidm_horizon,
+        "uncertainty": uncertainty_weight(cfg, mode),
+    }
+    if not cfg.continuous_actions:
+        return IIDM(spec, model, **common)
+    if rng is None:
+        raise ValueError("the CEM IIDM draws its candidates from a generator: pass rng")
+    return CemIIDM(
         spec,
         model,
-        steer=cfg.null_target == "steer",
-        horizon=cfg.iidm_horizon,
-        uncertainty=uncertainty_weight(cfg, mode),
+        CemSearch(rng),
+        samples=cfg.cem_samples,
+        elites=cfg.cem_elites,
+        iterations=cfg.cem_iterations,
+        std=cfg.cem_std,
+        **common,
     )
+
+
+def check_iidm(spec: TaskSpec, cfg: AgentConfig) -> None:
+    """A clear error where the IIDM asked for cannot act in `spec`'s action space."""
+    if cfg.iidm not in IIDMS:
+        raise ValueError(f"iidm is one of {', '.join(IIDMS)}, not {cfg.iidm!r}")
+    if cfg.continuous_actions and not spec.continuous:
+        raise ValueError(f"{spec.name} has discrete actions only: iidm 'cem' needs an action box")
+    if not cfg.continuous_actions and spec.continuous:
+        raise ValueError(
+            f"{spec.name} has continuous actions ({spec.action_dim} values): set iidm 'cem'"
+        )
 
 
 class PilotingAgent:
@@ -124,11 +157,19 @@ class PilotingAgent:
         self.e_o = np.asarray(spec.e_o)
         self.after_explore = check_mode(mode)
         self.mode = "explore" if dynamics.needs_explore else self.after_explore
+        # The CEM's own draws, one stream acting and one evaluating (decide); the discrete
+        # IIDM draws nothing, so its runs stay as they were.
+        self._search_rng: np.random.Generator | None = None
+        self._evaluation: CemSearch | None = None
+        if cfg.continuous_actions:
+            acting, evaluating = rng.integers(2**63, size=2)
+            self._search_rng = np.random.default_rng(acting)
+            self._evaluation = CemSearch(np.random.default_rng(evaluating))
         self.iidm = self._new_iidm()
         self.steps = self.explored = self.taught = 0
         self.corrections = self.ignored_corrections = 0
         self.policy_loss = float("nan")
-        self._prev: tuple[np.ndarray, int] | None = None
+        self._prev: tuple[np.ndarray, Action] | None = None
         self._prev_next: tuple[int, np.ndarray] | None = None  # (f's version, prediction)
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
@@ -165,7 +206,7 @@ class PilotingAgent:
         return cls(spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
 
     def _new_iidm(self) -> IIDM:
-        return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode)
+        return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
 
     def _uncertainty(self) -> float:
         return uncertainty_weight(self.cfg, self.mode)
@@ -174,12 +215,16 @@ class PilotingAgent:
     def fdm(self) -> FDM | None:
         return self.dynamics.fdm
 
-    def predict_next(self, s: np.ndarray, action: int) -> np.ndarray | None:
+    def predict_next(self, s: np.ndarray, action: Action) -> np.ndarray | None:
         """f's next state for `action` at `s` (an ensemble's mean): what a person compares
         with the state that follows. None where the dynamics are not a learned f."""
         if self.fdm is None:
             return None
-        every = self.fdm.predict_all(np.asarray(s, dtype=float))
+        s = np.asarray(s, dtype=float)
+        if self.spec.continuous:
+            every, action = self.fdm.predict_candidates(s, np.float32([action])), 0
+        else:
+            every = self.fdm.predict_all(s)
         return (every.mean(axis=0) if every.ndim == 3 else every)[action]
 
     def last_prediction(self) -> np.ndarray | None:
@@ -228,11 +273,15 @@ class PilotingAgent:
         self.dynamics.reset()
         self.iidm = self._new_iidm()
 
-    def decide(self, s: np.ndarray) -> int:
+    def decide(self, s: np.ndarray) -> Action:
         """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
-        execute would choose it, without the bonus with which relearn_dynamics explores."""
+        execute would choose it, without the bonus with which relearn_dynamics explores
+        (a CEM search: from the evaluation's own draws and warm start)."""
         o_des = self.policy.predict(s[self.observed])
-        return self.iidm(s, o_des, uncertainty_weight(self.cfg, "execute"))
+        weight = uncertainty_weight(self.cfg, "execute")
+        if self._evaluation is None:
+            return self.iidm(s, o_des, weight)
+        return self.iidm(s, o_des, weight, self._evaluation)
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it
@@ -380,6 +429,7 @@ class PilotingAgent:
             "fdm": {
                 "state_dim": self.spec.state_dim,
                 "num_actions": self.spec.num_actions,
+                "action_dim": self.spec.action_dim,
                 # an f of another size would drop the IIDM's uncertainty weight unannounced
                 "members": self.cfg.fdm_ensemble,
             },

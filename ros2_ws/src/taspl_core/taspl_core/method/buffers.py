@@ -59,8 +59,10 @@ def action_buffer(state_dim: int, capacity: int) -> RingBuffer:
     return RingBuffer(capacity, [(state_dim,), ()], [np.float64, np.int64])
 
 
-def experience_buffer(state_dim: int, capacity: int) -> RingBuffer:
-    """E: transitions (s_t, a_t, s_{t+1}) for the FDM."""
+def experience_buffer(state_dim: int, capacity: int, action_dim: int = 0) -> RingBuffer:
+    """E: transitions (s_t, a_t, s_{t+1}) for the FDM; a_t an index, or (`action_dim` > 0)
+    a continuous action of that many values."""
+    action = ((action_dim,), np.float64) if action_dim else ((), np.int64)
     return RingBuffer(
-        capacity, [(state_dim,), (), (state_dim,)], [np.float64, np.int64, np.float64]
+        capacity, [(state_dim,), action[0], (state_dim,)], [np.float64, action[1], np.float64]
     )

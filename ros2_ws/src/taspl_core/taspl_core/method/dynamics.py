@@ -19,8 +19,8 @@ import copy
 
 import numpy as np
 
-from taspl_core.method.buffers import experience_buffer
-from taspl_core.method.iidm import AllActionsModel
+from taspl_core.method.buffers import RingBuffer, experience_buffer
+from taspl_core.method.iidm import Action, ActionsModel
 from taspl_core.method.models import FDM, FdmEnsemble, ForwardModel, Trainer, fdm_loss
 from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
@@ -42,10 +42,22 @@ def new_fdm(
     if cfg.fdm_ensemble < 1:
         raise ValueError(f"fdm_ensemble is the number of forward models, >= 1: {cfg.fdm_ensemble}")
     members = [
-        ForwardModel(spec.state_dim, spec.num_actions, cfg.fdm.layers, state_scale, delta_scale)
+        ForwardModel(
+            spec.state_dim,
+            spec.num_actions,
+            cfg.fdm.layers,
+            state_scale,
+            delta_scale,
+            action_dim=spec.action_dim,
+        )
         for _ in range(cfg.fdm_ensemble)
     ]
     return members[0] if len(members) == 1 else FdmEnsemble(members)
+
+
+def actions_model(fdm: FDM, spec: TaskSpec) -> ActionsModel:
+    """f as the IIDM asks it: over every discrete action, or over given continuous ones."""
+    return fdm.predict_candidates if spec.continuous else fdm.predict_all
 
 
 class Dynamics:
@@ -58,14 +70,14 @@ class Dynamics:
         cfg: AgentConfig,
         rng: np.random.Generator,
         fdm: FDM | None = None,
-        true_model: AllActionsModel | None = None,
+        true_model: ActionsModel | None = None,
     ) -> None:
         self.spec = spec
         self.strategy = check_strategy(strategy)
         self.cfg = cfg
         self.rng = rng
         self.loss = float("nan")
-        self.buffer = experience_buffer(spec.state_dim, cfg.buffer_experience)
+        self.buffer = self._new_buffer()
         self._seen = 0
         self.seeded = False
         self.version = 0
@@ -74,18 +86,22 @@ class Dynamics:
             if true_model is None:
                 raise ValueError("the 'true' FDM strategy needs the environment's own model")
             self.fdm: FDM | None = None
-            self.model: AllActionsModel = true_model
+            self.model: ActionsModel = true_model
             return
         if fdm is None:
             raise ValueError(f"the {strategy!r} FDM strategy needs a forward model to train")
         self._initial = copy.deepcopy(fdm)
         self._bind(fdm)
 
+    def _new_buffer(self) -> RingBuffer:
+        spec = self.spec
+        return experience_buffer(spec.state_dim, self.cfg.buffer_experience, spec.action_dim)
+
     def _bind(self, fdm: FDM) -> None:
         self.version += 1
         self.fdm = fdm
         self.trainer = Trainer(fdm, self.cfg.fdm.lr)
-        self.model = fdm.predict_all
+        self.model = actions_model(fdm, self.spec)
 
     @property
     def learns(self) -> bool:
@@ -102,15 +118,17 @@ class Dynamics:
         self.fit(self.cfg.explore_fit_updates)
         self.seeded = True
 
-    def random_action(self, _s: np.ndarray | None = None) -> int:
-        """pi_rand, the behaviour of the initial phase."""
+    def random_action(self, _s: np.ndarray | None = None) -> Action:
+        """pi_rand, the behaviour of the initial phase: uniform over the actions (the box)."""
+        if self.spec.continuous:
+            return self.rng.uniform(-1.0, 1.0, self.spec.action_dim)
         return int(self.rng.integers(self.spec.num_actions))
 
-    def add(self, s: np.ndarray, a: int, s_next: np.ndarray) -> None:
+    def add(self, s: np.ndarray, a: Action, s_next: np.ndarray) -> None:
         """Store (s, a, s') in E, angles taken the short way round (TaskSpec.unwrap_next)."""
         self.buffer.add(s, a, self.spec.unwrap_next(s, s_next))
 
-    def observe(self, s: np.ndarray, a: int, s_next: np.ndarray) -> None:
+    def observe(self, s: np.ndarray, a: Action, s_next: np.ndarray) -> None:
         """A transition while acting: into E, and every T-th one trains f (the schedule)."""
         if not self.learns:
             return
@@ -147,5 +165,5 @@ class Dynamics:
         self.seeded = False
         self._bind(copy.deepcopy(self._initial))
         self.loss = float("nan")
-        self.buffer = experience_buffer(self.spec.state_dim, self.cfg.buffer_experience)
+        self.buffer = self._new_buffer()
         self._seen = 0

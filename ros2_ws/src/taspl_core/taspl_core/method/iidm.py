@@ -3,8 +3,10 @@
     a = argmin_a || w * ([o_des, n(s)] - f(s, a)) ||
 
 For a discrete action set every action is scored in one batched forward pass
-of f; for a continuous one, candidates are drawn uniformly from the action box
-(thesis §4-2). `w` masks and weighs the state dims; `n(s)` gives the target of
+of f (the thesis). Beyond it, `CemIIDM` searches a continuous action box by the
+cross-entropy method: each iteration scores a batch of candidates in one pass
+of f, with the same cost, and refits a Gaussian to the best of them, starting
+from the previous decision. `w` masks and weighs the state dims; `n(s)` gives the target of
 the unobserved dims u (e.g. `keep_unobserved` for u_t, `fixed_prior(u_0)`), or,
 where the task has one and the IIDM is asked to, `n(s, o_des)` (`steer_prior`:
 the unobserved dims o_des needs, such as the puck's string turned towards it).
@@ -21,6 +23,7 @@ Angular dims are compared the short way round.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,6 +34,13 @@ AllActionsModel = Callable[[np.ndarray], np.ndarray]
 given (num_actions, state_dim), one state per action, each row's next state under its
 own action (how the look-ahead holds an action). An ensemble f returns
 (members, num_actions, state_dim)."""
+CandidatesModel = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""(s, actions (N, action_dim)) -> the next state under each continuous action (N, state_dim),
+from one state or one per row (an ensemble: (members, N, state_dim), per member too)."""
+ActionsModel = AllActionsModel | CandidatesModel
+"""f as the IIDM asks it: over every discrete action, or over given continuous ones."""
+Action = int | np.ndarray
+"""A discrete action's index, or a continuous action's values in [-1, 1]."""
 
 
 def keep_unobserved(spec: TaskSpec) -> NullPrior:
@@ -45,8 +55,11 @@ def fixed_prior(u0: np.ndarray) -> NullPrior:
     return lambda s: u0
 
 
-def true_model(dynamics: TrueDynamics, num_actions: int) -> AllActionsModel:
-    """Adapt the environment's true dynamics to score all actions from one state."""
+def true_model(dynamics: TrueDynamics, num_actions: int) -> ActionsModel:
+    """Adapt the environment's true dynamics to score all actions from one state (with
+    `num_actions` 0, the given continuous candidates)."""
+    if num_actions == 0:
+        return lambda s, a: dynamics(np.broadcast_to(s, (len(a), np.shape(s)[-1])), a)
     actions = np.arange(num_actions)
 
     def all_actions(s: np.ndarray) -> np.ndarray:
@@ -122,11 +135,15 @@ class IIDM:
 
     def predict(self, s: np.ndarray) -> np.ndarray:
         """The state after `horizon` periods under each action held, as f predicts it."""
-        pred = self.model(s)
+        return self._held(self.model, s)
+
+    def _held(self, step: Callable[[np.ndarray], np.ndarray], s: np.ndarray) -> np.ndarray:
+        """`step` (one period under each action) taken `horizon` times from `s`."""
+        pred = step(s)
         for _ in range(self.horizon - 1):
             if self.angular.size:  # f learned from angles in (-pi, pi]
                 pred[..., self.angular] = _wrap(pred[..., self.angular])
-            pred = self.model(pred)
+            pred = step(pred)
         return pred
 
     def costs(
@@ -135,8 +152,13 @@ class IIDM:
         """Weighted squared distance of each action's predicted state to the target (an
         ensemble: of the members' mean, plus `uncertainty` (default: this IIDM's) times
         their weighted variance)."""
-        pred = self.predict(s)
-        diff = self.target(s, o_des) - pred
+        return self.score(self.target(s, o_des), self.predict(s), uncertainty)
+
+    def score(
+        self, target: np.ndarray, pred: np.ndarray, uncertainty: float | None = None
+    ) -> np.ndarray:
+        """The cost of each predicted outcome in `pred` (see `costs`)."""
+        diff = target - pred
         if pred.ndim == 2:
             if self.angular.size:
                 diff[..., self.angular] = _wrap(diff[..., self.angular])
@@ -155,33 +177,82 @@ class IIDM:
         return int(np.argmin(self.costs(s, o_des, uncertainty)))
 
 
-class ContinuousIIDM:
-    """IIDM for a continuous action box: score `n_samples` uniform candidates per decision.
+@dataclass
+class CemSearch:
+    """One stream of CEM decisions: the generator its candidates come from and the last
+    decision, where its next search starts (evaluation keeps its own, so it changes
+    nothing of the stream that acts and learns)."""
 
-    `model(s, actions)` returns the next state for each candidate row of `actions`.
+    rng: np.random.Generator
+    warm: np.ndarray | None = None
+
+
+class CemIIDM(IIDM):
+    """The IIDM over a continuous action box [-1, 1]^d, by the cross-entropy method.
+
+    Each of `iterations` rounds draws `samples` candidates from a Gaussian (clipped to the
+    box), scores them with the discrete IIDM's cost in one batched pass of f, and refits
+    the Gaussian to the `elites` best; the first round is centred on the last decision
+    (a warm start: the best action moves little from one control period to the next),
+    and the centre of each round is itself a candidate, so the answer never gets worse
+    than the warm start's. The draws come from the search's generator alone: a seed
+    repeats bit for bit.
     """
 
     def __init__(
         self,
         spec: TaskSpec,
-        model: Callable[[np.ndarray, np.ndarray], np.ndarray],
-        low: np.ndarray,
-        high: np.ndarray,
-        n_samples: int = 64,
-        rng: np.random.Generator | None = None,
-        weights: np.ndarray | None = None,
-        null_prior: NullPrior | None = None,
+        model: CandidatesModel,
+        search: CemSearch,
+        *,
+        samples: int,
+        elites: int,
+        iterations: int,
+        std: float,
+        **kwargs: object,
     ):
-        self.low = np.asarray(low, dtype=np.float64)
-        self.high = np.asarray(high, dtype=np.float64)
-        self.n_samples = n_samples
-        self.rng = rng or np.random.default_rng(0)
-        self._model = model
-        self._candidates = np.empty((n_samples, self.low.size))
-        self._core = IIDM(spec, lambda s: self._model(s, self._candidates), weights, null_prior)
+        """`std`: the first round's spread, in units of the box's half-width (the values'
+        defaults and why: AgentConfig's cem_*); `kwargs` as the discrete IIDM's (weights,
+        null_prior, steer, horizon, uncertainty)."""
+        if not spec.continuous:
+            raise ValueError(f"{spec.name} has discrete actions: the CEM IIDM needs an action box")
+        if not 1 <= elites <= samples or iterations < 1 or not std > 0:
+            raise ValueError(
+                "the CEM IIDM needs 1 <= elites <= samples, iterations >= 1 and std > 0: "
+                f"got elites {elites}, samples {samples}, iterations {iterations}, std {std}"
+            )
+        super().__init__(spec, lambda s: s, **kwargs)
+        self.model = model
+        self.search = search
+        self.samples, self.elites, self.iterations, self.std = samples, elites, iterations, std
 
-    def __call__(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
-        self._candidates = self.rng.uniform(
-            self.low, self.high, size=(self.n_samples, self.low.size)
-        )
-        return self._candidates[int(np.argmin(self._core.costs(s, o_des)))]
+    def predict(self, s: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The state after `horizon` periods under each candidate action (a row) held."""
+        actions = np.asarray(actions, dtype=np.float32)
+        return self._held(lambda x: self.model(x, actions), s)
+
+    def __call__(
+        self,
+        s: np.ndarray,
+        o_des: np.ndarray,
+        uncertainty: float | None = None,
+        search: CemSearch | None = None,
+    ) -> np.ndarray:
+        """The action for `s`, from `search` (default: this IIDM's own stream)."""
+        search = self.search if search is None else search
+        target = self.target(s, o_des).copy()
+        start = np.zeros(self.spec.action_dim) if search.warm is None else search.warm
+        mean, std = start, np.full(self.spec.action_dim, self.std)
+        best, best_cost = start, np.inf
+        for _ in range(self.iterations):
+            noise = search.rng.standard_normal((self.samples, self.spec.action_dim))
+            candidates = np.clip(mean + std * noise, -1.0, 1.0)
+            candidates[0] = mean
+            cost = self.score(target, self.predict(s, candidates), uncertainty)
+            elite = np.argpartition(cost, self.elites - 1)[: self.elites]
+            top = elite[np.argmin(cost[elite])]
+            if cost[top] < best_cost:
+                best, best_cost = candidates[top], cost[top]
+            mean, std = candidates[elite].mean(axis=0), candidates[elite].std(axis=0)
+        search.warm = best.copy()
+        return best.copy()

@@ -179,7 +179,8 @@ class ForwardModel(_NumpyMirrored):
         return s + self.delta_scale * self.net(x)
 
     def predict_candidates(self, s: np.ndarray, enc: np.ndarray) -> np.ndarray:
-        """Next states of one state `s` under each encoded candidate action (rows of `enc`)."""
+        """Next states under each encoded candidate action (rows of `enc`), from one state
+        `s` or from one state per row."""
         return self._np.candidates(s, enc)
 
     def predict_all(self, s: np.ndarray) -> np.ndarray:
@@ -247,6 +248,11 @@ class FdmEnsemble(_NumpyMirrored):
     def predict_all(self, s: np.ndarray) -> np.ndarray:
         """(K, num_actions, state_dim): each member's next state under every action."""
         return self._np.candidates(s, self._eye)
+
+    def predict_candidates(self, s: np.ndarray, enc: np.ndarray) -> np.ndarray:
+        """(K, rows, state_dim): each member's next state under each candidate action (rows of
+        `enc`), from one state or from the member's own state per row, (K, rows, state_dim)."""
+        return self._np.candidates(s, enc)
 
 
 class _StackedLinear(torch.autograd.Function):

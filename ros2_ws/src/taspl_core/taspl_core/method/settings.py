@@ -55,6 +55,19 @@ class AgentConfig:
         "the IIDM's target of the unobserved dims: 'state' the task's n(s) (thesis); 'steer' "
         "its n(s, o_des), what o_des needs of them (the puck: the string turned towards it)",
     )
+    iidm: str = setting(
+        "discrete",
+        "the IIDM's search: 'discrete' scores each action of the task's set (thesis); 'cem' "
+        "searches its continuous action box by the cross-entropy method (method/iidm)",
+    )
+    cem_samples: int = setting(64, "CEM: candidate actions a round, scored in one pass of f")
+    cem_elites: int = setting(8, "CEM: the best candidates a round, to which the next is fitted")
+    cem_iterations: int = setting(
+        3, "CEM: rounds a decision; the first starts from the last decision"
+    )
+    cem_std: float = setting(
+        0.5, "CEM: the first round's spread about the last decision, in half-widths of the box"
+    )
     iidm_horizon: int = setting(
         1, "control periods the IIDM holds each action through f before it scores the outcome"
     )
@@ -96,6 +109,11 @@ class AgentConfig:
     )
     buffer_demo: int = setting(4000, "capacity of D, the corrected pairs (o, o_hat)")
     buffer_experience: int = setting(20000, "capacity of E, the transitions (s, a, s')")
+
+    @property
+    def continuous_actions(self) -> bool:
+        """Whether the agent acts in a continuous action box (the CEM IIDM searches it)."""
+        return self.iidm == "cem"
 
 
 def flat_settings(cfg: object, prefix: str = "") -> Iterator[tuple[str, Any, str]]:

@@ -8,7 +8,7 @@ same PILOTING / TIPS code runs in all of them.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -27,6 +27,8 @@ class TaskSpec:
     remaining dims are u, whose target in the IIDM comes from `null_prior`.
     `weights` has one entry per dim of s: the diagonal of w in
     argmin_a || w * ([o_des, n(s)] - f(s, a)) ||.
+    The actions are either `num_actions` discrete ones, indexed, or (`action_dim` > 0,
+    `num_actions` 0) a continuous box [-1, 1]^action_dim that the env scales to its own.
     """
 
     name: str
@@ -45,6 +47,8 @@ class TaskSpec:
     state_units: tuple[str, ...] = ()
     """Unit of each dim of s ("m", "rad/s"), for what a person reads (the keys' help); () if
     the task has none to give (the Gymnasium tasks)."""
+    action_dim: int = 0
+    """Values of a continuous action, each in [-1, 1]; 0 for a discrete action set."""
 
     def __post_init__(self) -> None:
         n = len(self.state_names)
@@ -61,8 +65,11 @@ class TaskSpec:
             )
         if len(self.weights) != n:
             raise ValueError(f"{self.name}: weights has {len(self.weights)} entries, expected {n}")
-        if self.num_actions < 1:
-            raise ValueError(f"{self.name}: num_actions must be >= 1")
+        if self.action_dim < 0 or (self.action_dim > 0) == (self.num_actions > 0):
+            raise ValueError(
+                f"{self.name}: give num_actions >= 1 (discrete) or action_dim >= 1 (continuous), "
+                f"not {self.num_actions} and {self.action_dim}"
+            )
         if self.action_values and len(self.action_values) != self.num_actions:
             raise ValueError(f"{self.name}: action_values must list all {self.num_actions} actions")
         if self.state_units and len(self.state_units) != n:
@@ -86,6 +93,15 @@ class TaskSpec:
         turns = np.round((out[..., idx] - np.asarray(s)[..., idx]) / (2 * np.pi))
         out[..., idx] -= 2 * np.pi * turns
         return out
+
+    @property
+    def continuous(self) -> bool:
+        return self.action_dim > 0
+
+    def with_continuous_actions(self, action_dim: int) -> TaskSpec:
+        """This task with a continuous action box of `action_dim` values in place of its
+        discrete set (the native actions its discrete levels were drawn from)."""
+        return replace(self, num_actions=0, action_values=(), action_dim=action_dim)
 
     @property
     def state_dim(self) -> int:
