@@ -148,8 +148,9 @@ class MeanEffectModel:
             else:
                 a = int(rng.integers(env.spec.num_actions))
             s2, _, terminated, truncated = env.step(a)
-            sums[self._cell(a)] += s2 - s
-            counts[self._cell(a)] += 1
+            cell = self._cell(a)
+            sums[cell] += s2 - s
+            counts[cell] += 1
             s = env.reset() if terminated or truncated else s2
         self.delta = sums / np.maximum(counts, 1)[:, None]
 
@@ -207,14 +208,15 @@ class StateSpaceTeacher:
     def wanted(self, s: np.ndarray) -> int | np.ndarray:
         """The action b the teacher wants at `s` (the expert's motion, as near as this env
         allows): playing it is the teacher's own policy, the most its pupil can learn."""
-        return self._best(s)[0]
+        best, _ = self._best(s)
+        return self.choices[best]
 
-    def _best(self, s: np.ndarray) -> tuple[int | np.ndarray, np.ndarray]:
-        """b among the teacher's choices, and the next observation it gives in this env."""
+    def _best(self, s: np.ndarray) -> tuple[int, np.ndarray]:
+        """The index of b among the teacher's choices, and the next observation each choice
+        gives in this env."""
         desired = self.desired(s, self.expert(s))[self.observed]
         outcomes = np.array([self.actual(s, a) for a in self.choices])[:, self.observed]
-        best = int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1)))
-        return self.choices[best], outcomes[best]
+        return int(np.argmin((((outcomes - desired) / self.band) ** 2).sum(axis=1))), outcomes
 
     def probability(self) -> float:
         return self.cfg.p0 * float(np.exp(-self.cfg.beta * self.t))
@@ -226,8 +228,12 @@ class StateSpaceTeacher:
         h = np.zeros(self.observed.size, dtype=np.int8)
         if not attentive:
             return h
-        _, wanted = self._best(s)
-        diff = wanted - self.actual(s, a_agent)[self.observed]
+        best, outcomes = self._best(s)
+        if self.spec.continuous:  # the agent's action is off the grid
+            taken = self.actual(s, a_agent)[self.observed]
+        else:
+            taken = outcomes[a_agent]
+        diff = outcomes[best] - taken
         h = (np.sign(diff) * (np.abs(diff) > self.band)).astype(np.int8)
         if h.any():
             self.corrections += 1
