@@ -65,8 +65,9 @@ class OfflineTeaching:
         self.seed = seed
         teacher = node_parameters("taspl_teleop", "oracle", task)
         period = 1.0 / make_task(task).control_rate
-        self.env = RobotTaskEnv(task, variant, control_period=period)
         self.agent, _ = learner_agent(task, variant, seed, overrides, mode)
+        continuous = self.agent.spec.continuous  # the learner's iidm cem: the task's box of steps
+        self.env = RobotTaskEnv(task, variant, control_period=period, continuous=continuous)
         self.judge = task_judge(task)
         self.e_o = np.asarray(self.judge.e_o, dtype=float)
         band = [teacher["dead_band"] * e for e in self.judge.e_o]

@@ -9,7 +9,10 @@ import pytest
 
 from taspl_core.bags.bag_io import BagWriter, read_messages, recover
 from taspl_core.bags.retraining import check_topics, extract, retrain
+from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.settings import AgentConfig
 from taspl_core.nodes.bag_info import project_typestore
+from taspl_core.robot.steps import CONTINUOUS_ACTION, StepBox
 from tests.core.test_agent import SPEC, new_agent, physics
 
 TYPES = {
@@ -44,10 +47,18 @@ def old_typestore():
 
 
 def write_teaching_bag(
-    path: Path, episodes: int = 4, steps: int = 100, skip=(), store=None, killed=False
+    path: Path,
+    episodes: int = 4,
+    steps: int = 100,
+    skip=(),
+    store=None,
+    killed=False,
+    box: StepBox | None = None,
 ) -> int:
     """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections.
-    `killed`: flushed after each episode and never closed, as a recorder killed mid-run."""
+    `killed`: flushed after each episode and never closed, as a recorder killed mid-run.
+    `box`: continuous steps, the push a - 1 for box action a in [-1, 1] (a discrete step's
+    push is its index - 1)."""
     store = store or project_typestore()
     types = store.types
 
@@ -106,9 +117,14 @@ def write_teaching_bag(
                     paused=False,
                 ),
             )
-            a = int(rng.integers(3))
-            vec = t["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)
-            write("/taspl/step", t["taspl_msgs/msg/StepCommand"](header, a, vec))
+            if box is None:
+                a, index, delta = int(rng.integers(3)), None, (0.0, 0.0, 0.0)
+            else:
+                b = float(rng.uniform(-1.0, 1.0))
+                a, index, delta = b + 1.0, CONTINUOUS_ACTION, box.delta([b])
+            vec = t["geometry_msgs/msg/Vector3"](*(float(v) for v in delta))
+            step = t["taspl_msgs/msg/StepCommand"](header, a if index is None else index, vec)
+            write("/taspl/step", step)
             if tick % 5 == 0:
                 h = np.array([0, -np.sign(s[0])], dtype=np.int8)
                 write(
@@ -167,6 +183,33 @@ def test_retrained_dynamics_predict_the_recorded_physics(tmp_path: Path) -> None
     # The teacher always asked to slow towards -sign(x): pi_o learned that.
     assert agent.policy.predict(np.array([0.3, 0.0]))[1] < 0
     assert agent.policy.predict(np.array([-0.3, 0.0]))[1] > 0
+
+
+def test_continuous_steps_retrain_a_continuous_f_and_are_refused_by_a_discrete_one(
+    tmp_path: Path,
+) -> None:
+    """E's actions are the box actions of the steps' deltas: f learns the push of an action
+    no discrete step has; a discrete agent cannot index them and says so."""
+    box = StepBox(axes=((1.0, 0.0, 0.0),), scale=0.02)
+    write_teaching_bag(tmp_path / "bag", episodes=10, box=box)
+    spec = SPEC.with_continuous_actions(1)
+    agent = PilotingAgent.create(spec, (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem"), seed=0)
+    data = extract([tmp_path / "bag"], agent, project_typestore(), box.action)
+    s, a, s2 = data.triplets
+    assert a.shape == (10 * 99, 1) and len(np.unique(a)) == len(a)  # not a grid
+    for i in range(0, len(s), 37):
+        np.testing.assert_allclose(s2[i], physics(s[i], a[i, 0] + 1.0))
+    retrain(agent, data, "dynamics", policy_updates=0, fdm_updates=1500, progress=False)
+    x = np.array([0.1, 0.02])
+    for b in (-0.8, 0.3):
+        np.testing.assert_allclose(
+            agent.predict_next(x, np.array([b])), physics(x, b + 1), atol=0.01
+        )
+
+    with pytest.raises(ValueError, match=r"action 4294967295 is none of.*--iidm cem"):
+        extract([tmp_path / "bag"], new_agent(), project_typestore())
+    with pytest.raises(ValueError, match="need the task's box_action"):
+        extract([tmp_path / "bag"], agent, project_typestore())
 
 
 def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.method.learner_session import LearnerSession, LearnerSettings
+from taspl_core.robot.steps import CONTINUOUS_ACTION
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO, SetMode
 
@@ -288,3 +289,38 @@ def test_the_node_drives_the_one_agent_and_its_actions_are_pinned(
     in_process = [run.tick(np.array(s), np.array(h, dtype=float)).action for s, h in ticks]
     assert from_node == in_process
     assert in_process == PINNED_ACTIONS
+
+
+def test_with_iidm_cem_the_node_publishes_the_agents_continuous_steps(
+    graph, tmp_path: Path
+) -> None:
+    """`iidm:=cem`: each step is StepCommand.CONTINUOUS with the CEM's own z step (steps no
+    discrete action has), the same as the library agent's fed the same ticks."""
+    proc = _learner(
+        graph,
+        "iidm:=cem",
+        "reset_service:=''",
+        "explore_steps:=0",
+        "wait_for_teacher:=true",
+        f"checkpoint_dir:={tmp_path / 'ckpt'}",
+    )
+    proc.wait_for_log("learner ready")
+    ticks = _pinned_ticks()[:12]
+    states = graph.publisher(TaskState, "/taspl/state", LATCHED)
+    corrections = graph.publisher(Correction, "/taspl/correction")
+    assert graph.call(Trigger, "/learner/next_episode", Trigger.Request()).success
+    with graph.subscription(StepCommand, "/taspl/step") as steps:
+        matched(graph, states, corrections)
+        for k, (s, h) in enumerate(ticks):
+            corrections.publish(correction(100 + k, h))
+            states.publish(state(100 + k, s=s))
+            graph.wait_until(lambda k=k: len(steps) == k + 1, 10, f"the step of tick {k}")
+    assert {m.action for m in steps} == {StepCommand.CONTINUOUS} == {CONTINUOUS_ACTION}
+    from_node = np.array([[m.delta.x, m.delta.y, m.delta.z] for m in steps])
+
+    agent, task = learner_agent("car_balance", overrides={"explore_steps": 0, "iidm": "cem"})
+    run = LearnerSession(agent, task, LearnerSettings(checkpoint_dir=str(tmp_path / "inproc")))
+    chosen = [run.tick(np.array(s), np.array(h, dtype=float)).action for s, h in ticks]
+    np.testing.assert_array_equal(from_node, task.steps.delta(np.array(chosen)))
+    off_grid = [d for d in from_node[:, 2] if np.min(np.abs(task.actions[:, 2] - d)) > 1e-4]
+    assert off_grid, from_node[:, 2]  # the first ticks saturate at the 2 cm limit

@@ -176,6 +176,25 @@ def test_curves_draw_the_target_return_of_their_env_and_variant(tmp_path, drawn)
     assert path.name == "curves_CartPole-v1_fn.png" and path.stat().st_size > 1000
 
 
+def test_a_cem_curve_is_its_own_series_named_for_its_iidm(tmp_path, monkeypatch) -> None:
+    """The discrete and the CEM IIDM's curves of one cell are two lines, told apart by the
+    legend (a curve from before the iidm field counts as discrete)."""
+    labels: list[str] = []
+    real = Axes.plot
+    monkeypatch.setattr(
+        Axes, "plot", lambda ax, *a, **kw: labels.append(kw.get("label")) or real(ax, *a, **kw)
+    )
+    base = {"algorithm": "piloting", "env": "Pendulum-v1", "variant": "original", "fdm": "true"}
+    run = {"explore_steps": 0, "steps": [0, 50], "returns": [-900.0, -200.0]}
+    run |= {"feedback_rate": [0.0, 0.1], "corrections": [0, 3]}
+    curves = [base | run | {"seed": 0}, base | run | {"seed": 0, "iidm": "cem"}]
+    plot_curves(curves, tmp_path, {("Pendulum-v1", "original"): -200.0})
+    assert [x for x in labels if x] == [
+        "piloting (true FDM), 1 seeds",
+        "piloting (true FDM, CEM IIDM), 1 seeds",
+    ]
+
+
 def test_agent_settings_reach_the_run_by_their_flat_names() -> None:
     from taspl_core.bench.cli import build_parser, make_specs
 

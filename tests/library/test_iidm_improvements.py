@@ -254,8 +254,9 @@ def test_the_decision_timing_benchmark_runs_each_task_with_its_own_settings(caps
 
     med, p99 = iidm_timing.time_task("taspl/ObjectPulling-v0", 50)
     assert 0.0 < med <= p99
-    med, p99 = iidm_timing.time_task("Pendulum-v1", 50, continuous=True)  # the CEM's table
-    assert 0.0 < med <= p99
+    for name in ("Pendulum-v1", "taspl/ObjectPulling-v0"):  # the CEM's table
+        med, p99 = iidm_timing.time_task(name, 50, continuous=True)
+        assert 0.0 < med <= p99
 
 
 def test_an_ensemble_averages_angles_the_short_way_round_and_wraps_the_look_ahead() -> None:

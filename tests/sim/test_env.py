@@ -9,6 +9,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import taspl_sim.tasks  # noqa: F401 - registers the ids
+from taspl_core.bench.runner import RunSpec
+from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_sim.tasks import ENV_IDS, VARIANTS
 
 CASES = [(task, v) for task, variants in VARIANTS.items() for v in variants]
@@ -56,6 +58,42 @@ def test_true_dynamics_is_the_env_step(task: str) -> None:
         nxt = env.step(a)[0]
         np.testing.assert_allclose(predicted[0], nxt, atol=1e-9)
         s = nxt
+
+
+@pytest.mark.filterwarnings("ignore:.*Box observation space m")
+@pytest.mark.parametrize("task", sorted(VARIANTS))
+def test_continuous_steps_move_the_tool_by_their_own_step(task: str) -> None:
+    """`continuous=True`: a Box of the task's steps, a step no discrete action has moves the
+    tool by it, the true dynamics take box actions, and the discrete steps as box actions
+    give the discrete env's episode (to rounding: a step through its box action)."""
+    env = gym.make(ENV_IDS[task], continuous=True, episode_seconds=2.0).unwrapped
+    check_env(env, skip_render_check=True)
+    steps, spec = env.task.steps, env.task_spec
+    assert spec.continuous and env.action_space.shape == (steps.dim,) == (spec.action_dim,)
+    s, _ = env.reset(seed=3)
+    a = np.full(steps.dim, 0.37)
+    predicted = env.true_dynamics(s[None], a[None])[0]
+    before = env.world.stepper.target.copy()
+    nxt = env.step(a)[0]
+    np.testing.assert_allclose(predicted, nxt, atol=1e-9)
+    moved = env.world.stepper.target - before  # the tool's target: the servos follow it
+    assert not any(np.allclose(moved, d, atol=1e-4) for d in env.task.actions)
+    np.testing.assert_allclose(moved, steps.delta(a), atol=1e-9)
+    with pytest.raises(ValueError, match="not in"):
+        env.step(np.full(steps.dim, 1.5))
+
+    discrete = gym.make(ENV_IDS[task]).unwrapped
+    boxed = gym.make(ENV_IDS[task], continuous=True).unwrapped
+    indices = np.random.default_rng(0).integers(len(env.task.actions), size=20)
+    as_box = steps.action(env.task.actions[indices])
+    for e in (discrete, boxed):
+        e.reset(seed=2)
+    for i, b in zip(indices, as_box, strict=True):
+        np.testing.assert_allclose(discrete.step(int(i))[0], boxed.step(b)[0], atol=1e-9)
+
+    bench_env = TaskEnv(ENV_IDS[task], continuous=True)  # what `bench --iidm cem` steps
+    assert bench_env.spec.action_dim == steps.dim and bench_env.unwrapped.world.continuous
+    RunSpec("piloting", ENV_IDS[task], "offline", 0, overrides={"iidm": "cem"}).validate()
 
 
 @pytest.mark.parametrize("task,variant", CASES)

@@ -9,6 +9,7 @@ import pytest
 
 from taspl_core.robot import CartesianStepper
 from taspl_core.robot.step_gate import RejectedStep, StepGate
+from taspl_core.robot.steps import CONTINUOUS_ACTION
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 
@@ -26,7 +27,9 @@ def start_q() -> np.ndarray:
 def gate_for(task_name: str = "car_balance") -> StepGate:
     task = make_task(task_name)
     stepper = CartesianStepper(task.workspace, PERIOD)
-    return StepGate(stepper, task.actions, STALE, resync_tolerance=0.05, delta_tolerance=1e-6)
+    return StepGate(
+        stepper, task.actions, task.steps, STALE, resync_tolerance=0.05, delta_tolerance=1e-6
+    )
 
 
 def tool(gate: StepGate, q: np.ndarray) -> np.ndarray:
@@ -68,11 +71,14 @@ def test_a_step_beyond_the_workspace_is_clamped(start_q) -> None:
     ("action", "delta", "key"),
     [
         (5, (0.0, 0.0, 0.0), "bad_action"),
-        (2**32 - 1, (0.0, 0.0, 0.0), "bad_action"),
+        (CONTINUOUS_ACTION - 1, (0.0, 0.0, 0.0), "bad_action"),
         (-1, (0.0, 0.0, 0.0), "bad_action"),
         (4, (0.0, 0.0, float("nan")), "bad_delta"),
         (4, (0.0, 0.0, float("inf")), "bad_delta"),
         (4, (0.0, 0.0, 0.5), "bad_delta"),  # not what action 4 means
+        (CONTINUOUS_ACTION, (0.0, 0.0, 0.021), "bad_delta"),  # past the car's 2 cm
+        (CONTINUOUS_ACTION, (0.0, 0.0, float("nan")), "bad_delta"),
+        (CONTINUOUS_ACTION, (0.005, 0.0, 0.0), "bad_delta"),  # the car steps along z only
     ],
 )
 def test_bad_steps_are_refused_and_move_nothing(start_q, action, delta, key) -> None:
@@ -85,6 +91,25 @@ def test_bad_steps_are_refused_and_move_nothing(start_q, action, delta, key) -> 
     assert err.value.key == key
     np.testing.assert_array_equal(gate.stepper.q, q_before)
     np.testing.assert_array_equal(gate.stepper.target, target_before)
+
+
+def test_continuous_steps_move_the_tool_by_their_delta_within_the_tasks_box(start_q) -> None:
+    """A CONTINUOUS step moves the target by its own delta, one no discrete action has; the
+    puck's disc takes 1.4 cm diagonally (inside 1.5 cm) and refuses 1.7 cm, where each of
+    its axes alone is within reach."""
+    gate = gate_for()
+    gate.joint_state(start_q, 0.0)
+    before = gate.step(2, gate.actions[2], 0.0).target  # synced: action 2 stays
+    result = gate.step(CONTINUOUS_ACTION, np.array([0.0, 0.0, 0.0137]), 0.01)
+    np.testing.assert_allclose(result.target - before, [0.0, 0.0, 0.0137], atol=1e-12)
+
+    puck = make_task("object_pulling")
+    disc = puck.steps
+    assert disc.error(np.array([0.01, 0.01, 0.0]), 1e-6) == ""
+    assert "no continuous step" in disc.error(np.array([0.012, 0.012, 0.0]), 1e-6)
+    assert "no continuous step" in disc.error(np.array([0.0, 0.0, 0.001]), 1e-6)  # z is fixed
+    np.testing.assert_allclose(disc.delta(disc.action([0.003, -0.011, 0.0])), [0.003, -0.011, 0])
+    np.testing.assert_allclose(np.linalg.norm(disc.delta([1.0, 1.0])), 0.015)  # the disc's edge
 
 
 def test_never_commands_from_stale_joint_states(start_q) -> None:
@@ -165,6 +190,7 @@ def test_lockstep_step_waits_for_the_joint_states_of_its_own_stamp(start_q) -> N
     gate = StepGate(
         CartesianStepper(task.workspace, PERIOD),
         task.actions,
+        task.steps,
         STALE,
         resync_tolerance=0.05,
         delta_tolerance=1e-6,
@@ -228,6 +254,7 @@ def test_joint_speed_is_limited_per_second_and_a_burst_runs_at_the_control_rate(
         gate = StepGate(
             CartesianStepper(task.workspace, period),
             task.actions,
+            task.steps,
             3 * period,
             resync_tolerance=0.05,
             delta_tolerance=1e-6,

@@ -111,6 +111,10 @@ def test_steps_move_the_simulated_tool_clamp_refuse_and_hold(graph) -> None:
         np.testing.assert_allclose(arm.tool() - p0, [0.0, 0.0, 0.03], atol=4e-3)
         assert targets[-1].header.frame_id == "world"
         assert targets[-1].pose.position.z == pytest.approx(p0[2] + 0.03, abs=1e-3)
+        # A continuous step (a learner with iidm cem): -1.3 cm, which no action is.
+        z = targets[-1].pose.position.z
+        assert arm.step(cmds, StepCommand.CONTINUOUS, np.array([0.0, 0.0, -0.013]))
+        assert targets[-1].pose.position.z == pytest.approx(z - 0.013, abs=1e-9)
 
         # Five more +2 cm steps would leave the workspace: the target stops at its top.
         upper = make_task("car_balance").workspace.upper[2]
@@ -128,9 +132,10 @@ def test_steps_move_the_simulated_tool_clamp_refuse_and_hold(graph) -> None:
         assert not arm.step(cmds, 17, np.zeros(3))
         assert not arm.step(cmds, 4, np.array([0.0, 0.0, np.nan]))
         assert not arm.step(cmds, 4, np.array([0.0, 0.0, 0.3]))
+        assert not arm.step(cmds, StepCommand.CONTINUOUS, np.array([0.0, 0.0, 0.03]))  # > 2 cm
         assert len(cmds) == n
         wait_status(graph, diags, "cartesian_controller", "bad_action", "1")
-        wait_status(graph, diags, "cartesian_controller", "bad_delta", "2")
+        wait_status(graph, diags, "cartesian_controller", "bad_delta", "3")
         proc.wait_for_log("step refused")
 
         # No step commands for a while: it holds (one line), sending nothing.

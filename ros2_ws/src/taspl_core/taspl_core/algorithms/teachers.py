@@ -30,6 +30,7 @@ import numpy as np
 
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.envs.run_config import TeacherConfig
+from taspl_core.method.dynamics import uniform_action
 from taspl_core.method.task_spec import TaskSpec
 
 Expert = Callable[[np.ndarray], int | np.ndarray]
@@ -143,10 +144,7 @@ class MeanEffectModel:
         s = env.reset(seed=seed)
         # a box's bins: about 750 steps each, as the discrete lander's 4 actions get
         for _ in range(steps * cells // 4 if env.spec.continuous else steps):
-            if env.spec.continuous:
-                a = rng.uniform(-1.0, 1.0, env.spec.action_dim)
-            else:
-                a = int(rng.integers(env.spec.num_actions))
+            a = uniform_action(env.spec, rng)
             s2, _, terminated, truncated = env.step(a)
             cell = self._cell(a)
             sums[cell] += s2 - s

@@ -6,13 +6,16 @@ A teaching run's bag holds everything PILOTING learned from:
   with the TaskState of that stamp;
 - E, triplets (s, a, s'): each StepCommand (stamped like its state), that
   state, and the next state of the same episode (episodes are told apart by
-  the LearnerStatus the learner stamps like each state).
+  the LearnerStatus the learner stamps like each state). For an f over the
+  task's continuous steps a is the box action of the step's delta, so a bag of
+  discrete steps serves it too; a bag of continuous steps cannot be indexed
+  for a discrete f, and is refused.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,16 +51,26 @@ def _key(header) -> tuple[int, int]:
     return (header.stamp.sec, header.stamp.nanosec)
 
 
-def extract(bags: Iterable[Path], agent: PilotingAgent, typestore) -> BagData:
-    """D and E of the agent's task from the bags, checked against its TaskSpec."""
+def extract(
+    bags: Iterable[Path],
+    agent: PilotingAgent,
+    typestore,
+    box_action: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> BagData:
+    """D and E of the agent's task from the bags, checked against its TaskSpec. A continuous
+    agent's action is `box_action(delta)` of each step (the task's StepBox.action), so a bag
+    of discrete steps serves it too; a discrete agent's is the step's index, which must be
+    one of the task's (a continuous step's is not)."""
     spec = agent.spec
+    if spec.continuous and box_action is None:
+        raise ValueError(f"{spec.name}: a continuous agent's actions need the task's box_action")
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
     o_list, o_hat_list, s_list, a_list, s2_list = [], [], [], [], []
     for bag in bags:
         states: dict[tuple[int, int], np.ndarray] = {}
         episode_of: dict[tuple[int, int], int] = {}
-        actions: dict[tuple[int, int], int] = {}
+        actions: dict[tuple[int, int], int | np.ndarray] = {}
         applied: dict[tuple[int, int], np.ndarray] = {}
         for topic, _, msg in read_messages([bag], [STATE, STEP, APPLIED, STATUS], typestore):
             key = _key(msg.header)
@@ -66,7 +79,15 @@ def extract(bags: Iterable[Path], agent: PilotingAgent, typestore) -> BagData:
                 if s.shape == (spec.state_dim,) and np.all(np.isfinite(s)):
                     states[key] = s
             elif topic == STEP:
-                actions[key] = int(msg.action)
+                if spec.continuous:
+                    actions[key] = box_action([msg.delta.x, msg.delta.y, msg.delta.z])
+                elif not 0 <= msg.action < spec.num_actions:
+                    raise ValueError(
+                        f"{bag}: a step's action {msg.action} is none of {spec.name}'s "
+                        f"{spec.num_actions} (a continuous step? retrain f with --iidm cem)"
+                    )
+                else:
+                    actions[key] = int(msg.action)
             elif topic == APPLIED:
                 applied[key] = np.asarray(msg.h, dtype=float)
             else:
@@ -86,7 +107,7 @@ def extract(bags: Iterable[Path], agent: PilotingAgent, typestore) -> BagData:
         (_stack(o_list, spec.obs_dim), _stack(o_hat_list, spec.obs_dim)),
         (
             _stack(s_list, spec.state_dim),
-            np.asarray(a_list, dtype=np.int64),
+            _stack(a_list, spec.action_dim) if spec.continuous else np.asarray(a_list, np.int64),
             _stack(s2_list, spec.state_dim),
         ),
     )

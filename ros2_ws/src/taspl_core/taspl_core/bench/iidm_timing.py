@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from taspl_core.envs.gym_tasks import TASKS, TaskEnv, env_defaults, env_names, get_task
+from taspl_core.envs.gym_tasks import TaskEnv, env_defaults, env_names, get_task
 from taspl_core.method.agent import iidm_for
 from taspl_core.method.dynamics import actions_model, new_fdm
 from taspl_core.method.settings import AgentConfig
@@ -94,10 +94,10 @@ def main() -> None:
         actions = f"box of {spec.action_dim}" if spec.continuous else str(spec.num_actions)
         print(_row(label, actions, cfg, timing))
     for name in env_names():
-        if name in TASKS and TASKS[name].action_box:
+        if box := get_task(name).action_box:  # the robot tasks' continuous steps too
             timing = time_task(name, args.decisions, continuous=True)
             cfg = env_defaults(name, iidm="cem")
-            print(_row(f"{name} | {search}", f"box of {TASKS[name].action_box}", cfg, timing))
+            print(_row(f"{name} | {search}", f"box of {box}", cfg, timing))
 
 
 def _scales(name: str) -> tuple[tuple[float, ...], tuple[float, ...]]:

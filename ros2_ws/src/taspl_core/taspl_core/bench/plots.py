@@ -28,7 +28,8 @@ def plot_curves(
     """
     grouped: dict[tuple, dict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
     for c in curves:
-        grouped[(c["env"], c["variant"])][f"{c['algorithm']} ({c['fdm']} FDM)"].append(c)
+        search = ", CEM IIDM" if c.get("iidm") == "cem" else ""  # curves of old runs lack it
+        grouped[(c["env"], c["variant"])][f"{c['algorithm']} ({c['fdm']} FDM{search})"].append(c)
     paths = []
     for (env, variant), series in sorted(grouped.items()):
         measure = (measures or {}).get((env, variant))

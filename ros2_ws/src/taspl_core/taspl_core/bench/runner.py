@@ -311,23 +311,24 @@ def run(spec: RunSpec) -> RunOutput:
     )
     after_teaching = torch.get_rng_state()
     rows = [_row(spec, cfg, ORIGINAL, teach, teach)]
-    curves = [_curve(spec, ORIGINAL, teach)]
+    curves = [_curve(spec, cfg, ORIGINAL, teach)]
     for variant in spec.variants:
         torch.set_rng_state(after_teaching)  # new models' weights as if it were the only variant
         changed = TaskEnv(spec.env, variant.name, variant.overrides, box)
         changed_eval = TaskEnv(spec.env, variant.name, variant.overrides, box)
         result = algo.reuse(ctx, state, changed, changed_eval, reuse_seed(spec.seed, variant))
         rows.append(_row(spec, cfg, variant.name, result, teach) | {"variant": variant.label})
-        curves.append(_curve(spec, variant.label, result))
+        curves.append(_curve(spec, cfg, variant.label, result))
     return RunOutput(rows, curves)
 
 
-def _curve(spec: RunSpec, variant: str, result) -> dict:
+def _curve(spec: RunSpec, cfg: EnvDefaults, variant: str, result) -> dict:
     return {
         "algorithm": spec.algorithm,
         "env": spec.env,
         "variant": variant,
         "fdm": _fdm_label(spec, variant != ORIGINAL),
+        "iidm": cfg.iidm,
         "seed": spec.seed,
         "explore_steps": result.explore_steps,
         **result.curve.as_dict(),

@@ -66,10 +66,10 @@ class GymTask:
     """What one unit of action is in the env's own units, from the physics parameters
     (Pendulum: the torque limit times the actuator's sign); None: 1."""
     has_true_dynamics: bool = True
-    make: Callable[[str, dict[str, float]], gym.Env] | None = None
-    """Builds the env of (variant, params) itself, for tasks whose physics are fixed at
-    construction (the robot tasks); its unwrapped env offers `task_spec` (the spec of
-    that geometry) and `true_dynamics(s, a)`."""
+    make: Callable[[str, dict[str, float], bool], gym.Env] | None = None
+    """Builds the env of (variant, params, continuous) itself, for tasks whose physics are
+    fixed at construction (the robot tasks); its unwrapped env offers `task_spec` (the spec
+    of that geometry and action space) and `true_dynamics(s, a)`."""
     make_expert: Callable[[Any], Callable[[np.ndarray], int]] | None = None
     """The expert acting in a given TaskEnv, for tasks without a closed-form one."""
     make_teacher: Callable[..., Callable[[np.ndarray, int], np.ndarray]] | None = None
@@ -536,15 +536,15 @@ class TaskEnv:
         if continuous is False and native:
             raise ValueError(f"{env} has continuous actions only: search its box (iidm 'cem')")
         if self.task.make is not None:
-            self.env = self.task.make(variant, self.params)
+            self.env = self.task.make(variant, self.params, bool(continuous))
             # A robot task's spec is its geometry's own: n(s) asks for the string it has.
             self.spec = self.env.unwrapped.task_spec
         else:
             self.env = gym.make(self.task.env_id, disable_env_checker=True)
             _apply_params(self.task.env_id, self.env.unwrapped, self.params)
             self.spec = self.task.spec
-        if continuous and not native:
-            self.spec = self.spec.with_continuous_actions(self.task.action_box)
+            if continuous and not native:
+                self.spec = self.spec.with_continuous_actions(self.task.action_box)
         gain = self.task.action_gain
         self._gain = 1.0 if gain is None else gain(self.params)
         self.unwrapped = self.env.unwrapped

@@ -60,6 +60,13 @@ def actions_model(fdm: FDM, spec: TaskSpec) -> ActionsModel:
     return fdm.predict_candidates if spec.continuous else fdm.predict_all
 
 
+def uniform_action(spec: TaskSpec, rng: np.random.Generator) -> Action:
+    """An action drawn uniformly: an index of the discrete set, or a point of the box."""
+    if spec.continuous:
+        return rng.uniform(-1.0, 1.0, spec.action_dim)
+    return int(rng.integers(spec.num_actions))
+
+
 class Dynamics:
     """The agent's f (or the true model), its buffer E and its update schedule."""
 
@@ -120,9 +127,7 @@ class Dynamics:
 
     def random_action(self, _s: np.ndarray | None = None) -> Action:
         """pi_rand, the behaviour of the initial phase: uniform over the actions (the box)."""
-        if self.spec.continuous:
-            return self.rng.uniform(-1.0, 1.0, self.spec.action_dim)
-        return int(self.rng.integers(self.spec.num_actions))
+        return uniform_action(self.spec, self.rng)
 
     def add(self, s: np.ndarray, a: Action, s_next: np.ndarray) -> None:
         """Store (s, a, s') in E, angles taken the short way round (TaskSpec.unwrap_next)."""

@@ -73,12 +73,13 @@ class CartesianController(Node):
         p = {f.name: getattr(cfg, f.name) for f in fields(cfg)}  # typed: a YAML 1 for a float
         self.joint_names = list(p["joint_names"])
         period = 1.0 / p["control_rate"]
-        workspace, actions = task_geometry(p["task"], p["variant"])
+        workspace, actions, steps = task_geometry(p["task"], p["variant"])
         ik = DlsIk(IiwaKinematics(model=p["robot_model"]))
         stepper = CartesianStepper(workspace, period, ik=ik, speed_scale=p["speed_scale"])
         self.gate = StepGate(
             stepper,
             actions,
+            steps,
             stale_after_s=p["stale_periods"] * period,
             resync_tolerance=p["resync_tolerance_rad"],
             delta_tolerance=p["delta_tolerance_m"],
@@ -123,7 +124,8 @@ class CartesianController(Node):
             p["status_period_s"], self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
         self.get_logger().info(
-            f"cartesian controller for {p['task']} ({p['variant']}): {len(actions)} actions, "
+            f"cartesian controller for {p['task']} ({p['variant']}): {len(actions)} actions or "
+            f"continuous steps up to {steps.scale:g} m, "
             f"workspace {np.round(workspace.lower, 3).tolist()}.."
             f"{np.round(workspace.upper, 3).tolist()}; {p['step_topic']} -> "
             f"{p['command_topic']}; {p['robot_model']} at {p['speed_scale']:g} of its speed limits"

@@ -24,6 +24,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
 
+from taspl_core.graph.learner_setup import learner_spec
 from taspl_core.method import learner_session as session
 from taspl_core.method.settings import AgentConfig, from_flat
 from taspl_core.nodes import qos
@@ -31,6 +32,7 @@ from taspl_core.nodes.episode_reset import EpisodeStarter
 from taspl_core.nodes.learner_services import SessionServices
 from taspl_core.nodes.learner_views import LearnerViews
 from taspl_core.nodes.node_main import declare_settings, spin_node
+from taspl_core.robot.steps import step_command
 from taspl_core.robot.task_registry import make_task
 from taspl_msgs.msg import Correction, LearnerStatus, StepCommand, TaskState
 from taspl_msgs.srv import ModelIO
@@ -47,7 +49,7 @@ class Learner(Node):
         # for this node stops the ROS clock, and timers on it would never fire.
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.task = make_task(cfg.task, cfg.variant)
-        spec = self.spec = self.task.spec
+        spec = self.spec = learner_spec(self.task, p)
         self.agent = session.agent_from_parameters(spec, p, cfg.seed, cfg.mode)
         if cfg.load:
             ok, message = session.load_models(self.agent, Path(cfg.checkpoint_dir), cfg.load_which)
@@ -150,10 +152,9 @@ class Learner(Node):
             self.applied_pub.publish(
                 Correction(header=msg.header, h=list(correction.h), source=correction.source)
             )
-        cmd = StepCommand(header=msg.header, action=decision.action)
-        cmd.delta.x, cmd.delta.y, cmd.delta.z = (
-            float(v) for v in self.task.actions[decision.action]
-        )
+        action, delta = step_command(self.task, decision.action)
+        cmd = StepCommand(header=msg.header, action=action)
+        cmd.delta.x, cmd.delta.y, cmd.delta.z = (float(v) for v in delta)
         self.step_pub.publish(cmd)  # first: the rest is not on the robot's path
         self.session.foresee()
         self.views.prediction(msg.header, self.session.predicted)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.graph.learner_setup import learner_agent
+from taspl_core.method.agent import IIDMS
 from taspl_core.nodes.bag_info import project_typestore
 from taspl_core.nodes.node_main import single_threaded_math
 
@@ -34,13 +35,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--policy-updates", type=int, default=3000, help="batch updates of pi_o")
     parser.add_argument("--fdm-updates", type=int, default=5000, help="batch updates of f")
+    parser.add_argument(
+        "--iidm",
+        choices=IIDMS,
+        help="the IIDM the models are for (default: the learner's parameter files'); cem "
+        "learns f over the task's continuous steps, from bags of either kind of step",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     single_threaded_math()
     try:
-        agent, _ = learner_agent(args.task, args.variant, args.seed)
+        overrides = {} if args.iidm is None else {"iidm": args.iidm}
+        agent, task = learner_agent(args.task, args.variant, args.seed, overrides)
         check_topics(args.bags, args.which)
-        data = extract(args.bags, agent, project_typestore())
+        data = extract(args.bags, agent, project_typestore(), task.steps.action)
         result = retrain(agent, data, args.which, args.policy_updates, args.fdm_updates)
     except (ValueError, FileNotFoundError) as exc:
         parser.exit(1, f"retrain: {exc}\n")

@@ -9,6 +9,7 @@ import numpy as np
 
 from taspl_core.method.settings import setting
 from taspl_core.robot.cartesian import CartesianStepper, StepResult, Workspace
+from taspl_core.robot.steps import CONTINUOUS_ACTION, StepBox
 from taspl_core.robot.task_registry import make_task
 
 
@@ -103,6 +104,7 @@ class StepGate:
         self,
         stepper: CartesianStepper,
         actions: np.ndarray,
+        steps: StepBox,
         stale_after_s: float,
         resync_tolerance: float,
         delta_tolerance: float,
@@ -116,6 +118,7 @@ class StepGate:
         self.min_interval_s = min_interval_s
         self.lockstep = lockstep
         self.actions = np.asarray(actions, dtype=float).reshape(-1, 3)
+        self.steps = steps
         self.stale_after_s = stale_after_s
         self.resync_tolerance = resync_tolerance
         self.delta_tolerance = delta_tolerance
@@ -160,16 +163,20 @@ class StepGate:
         """The joint command for one step; None while it waits for fresh joint states.
 
         RejectedStep (and nothing moves) for an action outside the set or a
-        delta that is not finite or not the action's.
+        delta that is not finite, not the action's, or (CONTINUOUS_ACTION) not
+        one of the task's continuous steps.
         """
-        if not 0 <= action < len(self.actions):
+        if action != CONTINUOUS_ACTION and not 0 <= action < len(self.actions):
             raise RejectedStep(
                 "bad_action", f"action {action} is outside the task's {len(self.actions)} actions"
             )
         delta = np.asarray(delta, dtype=float)
         if not np.all(np.isfinite(delta)):
             raise RejectedStep("bad_delta", f"delta {delta.tolist()} is not finite")
-        if np.max(np.abs(delta - self.actions[action])) > self.delta_tolerance:
+        if action == CONTINUOUS_ACTION:
+            if error := self.steps.error(delta, self.delta_tolerance):
+                raise RejectedStep("bad_delta", error)
+        elif np.max(np.abs(delta - self.actions[action])) > self.delta_tolerance:
             raise RejectedStep(
                 "bad_delta",
                 f"delta {delta.tolist()} is not action {action}'s {self.actions[action].tolist()}",
@@ -228,7 +235,8 @@ class StepGate:
         return reason
 
 
-def task_geometry(task: str, variant: str) -> tuple[Workspace, np.ndarray]:
-    """The task's workspace and action set, from its one definition (a taspl_core.tasks plugin)."""
+def task_geometry(task: str, variant: str) -> tuple[Workspace, np.ndarray, StepBox]:
+    """The task's workspace, discrete steps and continuous ones, from its one definition (a
+    taspl_core.tasks plugin)."""
     t = make_task(task, variant)
-    return t.workspace, np.asarray(t.actions, dtype=float)
+    return t.workspace, np.asarray(t.actions, dtype=float), t.steps

@@ -21,6 +21,7 @@ import numpy as np
 
 from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
+from taspl_core.robot.steps import StepBox
 
 GROUP = "taspl_core.tasks"
 
@@ -33,6 +34,8 @@ class RobotTaskDefinition(Protocol):
     spec: TaskSpec
     actions: np.ndarray
     """(num_actions, 3): the end-effector displacement (m, world) of each action."""
+    steps: StepBox
+    """The continuous steps in place of `actions`, for the CEM IIDM (robot.steps)."""
     workspace: Workspace
     episode_seconds: float
     control_rate: float

@@ -10,6 +10,7 @@ import numpy as np
 
 from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
+from taspl_core.robot.steps import StepBox
 
 Poses = Mapping[str, tuple[np.ndarray, np.ndarray]]
 """Tracked body name -> (position (3,), quaternion w, x, y, z (4,)), as mocap gives them."""
@@ -28,6 +29,8 @@ class RobotTask(ABC):
     spec: TaskSpec
     actions: np.ndarray
     """(num_actions, 3): the end-effector displacement (m, world) of each action."""
+    steps: StepBox
+    """The continuous steps (`iidm: cem`): a box of d values mapped onto tool displacements."""
     workspace: Workspace
     tracked_bodies: tuple[str, ...]
     """MuJoCo bodies published as mocap poses; the tracker needs exactly these."""

@@ -66,14 +66,15 @@ def _maker(task: str) -> Callable[[str, dict[str, float]], gym.Env]:
     flags = {k for k, v in dataclasses.asdict(nominal.geometry).items() if isinstance(v, bool)}
     period = 1.0 / nominal.control_rate
 
-    def make(variant: str, params: dict[str, float]) -> gym.Env:
-        """The env whose geometry `params` fix in full; `variant` names it."""
+    def make(variant: str, params: dict[str, float], continuous: bool) -> gym.Env:
+        """The env whose geometry `params` fix in full; `variant` names it; `continuous`: the
+        task's continuous steps (`bench --iidm cem`)."""
         for k in flags:
             if params[k] not in (0.0, 1.0):
                 raise ValueError(f"{k} is a yes/no setting: 0 or 1, not {params[k]:g}")
         geometry = {k: bool(v) if k in flags else v for k, v in params.items()}
         name = "nominal" if variant == ORIGINAL else variant
-        return RobotTaskEnv(task, name, control_period=period, **geometry)
+        return RobotTaskEnv(task, name, control_period=period, continuous=continuous, **geometry)
 
     return make
 
@@ -119,6 +120,7 @@ def _task(task: str, descriptions: dict, **run: object) -> GymTask:
         variants=_variants(task, descriptions),
         state_scale=tuple(p["state_scale"]),
         delta_scale=tuple(p["delta_scale"]),
+        action_box=nominal.steps.dim,
         make=_maker(task),
         make_expert=_expert,
         make_teacher=_oracle,

@@ -3,8 +3,9 @@
 State s = [x, xdot, theta, thetadot] (car along the track from its centre,
 positive towards the thread end B; theta > 0 lifts end B), observation
 o = [x, xdot], n(s) = [0, 0]. Actions: the tool moves along z by one of
-ACTION_STEPS per control tick, kept in [0.15, 0.65] m. Reward -1 per step
-until the car is centred and nearly still (then the episode ends).
+ACTION_STEPS per control tick (continuous: any step within the largest), kept in
+[0.15, 0.65] m. Reward -1 per step until the car is centred and nearly still
+(then the episode ends).
 
 Variants: `nominal` (pull end B up), `push` (press end A down: a tool motion
 has the opposite effect on the car), `pivot_moved` (hinge 0.25 m towards
@@ -20,6 +21,7 @@ import numpy as np
 
 from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
+from taspl_core.robot.steps import StepBox
 from taspl_sim.models.scenes import CAR_HEIGHT, CarBalanceGeometry, car_balance_xml
 from taspl_sim.tasks.base import Poses, RobotTask, quat_to_matrix
 
@@ -82,6 +84,8 @@ class CarBalanceTask(RobotTask):
     name = NAME
     spec = SPEC
     actions = np.array(SPEC.action_values)
+    steps = StepBox(axes=((0.0, 0.0, 1.0),), scale=max(ACTION_STEPS))
+    """Continuous: any z step up to the discrete set's largest, either way."""
     tracked_bodies = ("track", "car")
     velocity_of = ((1, 0), (3, 2))
     control_rate = 5.0

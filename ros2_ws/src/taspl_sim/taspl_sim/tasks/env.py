@@ -1,8 +1,9 @@
 """Plain-Python Gymnasium environments over the same MJCF and Cartesian step logic as the ROS graph.
 
 `gymnasium.make("taspl/CarBalance-v0", variant="push")` or
-`"taspl/ObjectPulling-v0"` (variant `long_string`). The observation is the
-full state s (the learner picks o = s[spec.observed]); `task_spec`,
+`"taspl/ObjectPulling-v0"` (variant `long_string`); `continuous=True` takes the
+task's continuous steps (a Box in [-1, 1]^d, robot.steps) in place of its discrete
+ones. The observation is the full state s (the learner picks o = s[spec.observed]); `task_spec`,
 `true_dynamics` (the TrueDynamics hook) and `expert_direction` are on the
 unwrapped env, so `bench` runs these tasks exactly as the Gymnasium classics.
 """
@@ -16,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from taspl_core.method.task_spec import TaskSpec
+from taspl_core.robot.steps import task_spec
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 
@@ -34,19 +36,24 @@ class RobotTaskEnv(gym.Env):
         control_period: float = 0.05,
         episode_seconds: float | None = None,
         render_mode: str | None = None,
+        continuous: bool = False,
         **task_kwargs: Any,
     ) -> None:
         if episode_seconds is not None:
             task_kwargs["episode_seconds"] = episode_seconds
         self._task_kwargs = task_kwargs
         self.task = make_task(task, variant, **task_kwargs)
-        self.world = TaskWorld(self.task, control_period)
-        self.task_spec: TaskSpec = self.task.spec
+        self.world = TaskWorld(self.task, control_period, continuous)
+        self.task_spec: TaskSpec = task_spec(self.task, continuous)
         self.variant = variant
         self.max_steps = round(self.task.episode_seconds / self.world.control_period)
         n = self.task_spec.state_dim
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), dtype=np.float64)
-        self.action_space = gym.spaces.Discrete(self.task_spec.num_actions)
+        self.action_space = (
+            gym.spaces.Box(-1.0, 1.0, (self.task_spec.action_dim,), dtype=np.float64)
+            if continuous
+            else gym.spaces.Discrete(self.task_spec.num_actions)
+        )
         self.render_mode = render_mode
         self._renderer = None
         self._steps = 0
@@ -65,10 +72,13 @@ class RobotTaskEnv(gym.Env):
         self._path = [s[:2].copy()]
         return s, self._info(s)
 
-    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if not self.action_space.contains(int(action)):
+    def step(
+        self, action: int | np.ndarray
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=float) if self.world.continuous else int(action)
+        if not self.action_space.contains(a):
             raise ValueError(f"action {action} is not in {self.action_space}")
-        s = self.world.step_action(int(action))
+        s = self.world.step_action(a)
         self._steps += 1
         self._path.append(s[:2].copy())
         terminated = self.task.success(s)
@@ -88,7 +98,7 @@ class RobotTaskEnv(gym.Env):
         kwargs = {k: v for k, v in self._task_kwargs.items() if k not in geometry}
         self.task = make_task(self.task.name, variant, **kwargs)
         self.world = self.world.switched(self.task)
-        self.task_spec, self.variant = self.task.spec, variant
+        self.task_spec, self.variant = task_spec(self.task, self.world.continuous), variant
         return self.world.state()
 
     def _info(self, s: np.ndarray) -> dict[str, Any]:

@@ -15,8 +15,9 @@ from taspl_sim.tasks.world import TaskWorld
 
 def greedy_action(
     world: TaskWorld, s: np.ndarray, h: np.ndarray, null: np.ndarray | None = None
-) -> int:
-    """argmin_a || w * ([o + h e_o, n] - f_true(s, a)) || over the task's actions.
+) -> int | np.ndarray:
+    """argmin_a || w * ([o + h e_o, n] - f_true(s, a)) || over the task's discrete steps (in a
+    continuous world, as its box actions).
 
     n is the task's n(s) unless `null` gives the unobserved targets.
     """
@@ -32,21 +33,23 @@ def greedy_action(
             target[unobs] = spec.null_prior(s)
         else:
             target[unobs] = s[unobs]
-    nxt = world.true_dynamics(
-        np.repeat(s[None], spec.num_actions, axis=0), np.arange(spec.num_actions)
-    )
+    actions = world.action_set()
+    nxt = world.true_dynamics(np.repeat(s[None], len(actions), axis=0), actions)
     diff = nxt - target
     if 3 in unobs and spec.state_names[3] == "phi":
         diff[:, 3] = np.angle(np.exp(1j * diff[:, 3]))
     cost = np.linalg.norm(np.asarray(spec.weights) * diff, axis=1)
-    return int(np.argmin(cost))
+    best = actions[int(np.argmin(cost))]
+    return best if world.continuous else int(best)
 
 
 EXPERT_DEAD_BAND = 0.005
 """The expert's dead band on its own wish (m, m/s): no step for a difference this small."""
 
 
-def expert_action(world: TaskWorld, s: np.ndarray, dead_band: float = EXPERT_DEAD_BAND) -> int:
+def expert_action(
+    world: TaskWorld, s: np.ndarray, dead_band: float = EXPERT_DEAD_BAND
+) -> int | np.ndarray:
     """The expert's step in state s: the true model's best step towards the task's wish.
 
     Where the task has an `expert_null` (the puck: which way to turn the string), the

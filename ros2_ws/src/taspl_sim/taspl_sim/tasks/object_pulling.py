@@ -4,7 +4,7 @@ State s = [x_p, y_p, d, phi]: the puck on the table and the tool relative to
 it in polar form (horizontal distance d, angle phi); o = [x_p, y_p];
 n(s) = [l, phi] (keep the string taut at its horizontal reach l, do not
 swing round). Actions: a tool step in one of 8 directions of 5 or 15 mm per
-control tick, or none, at a fixed height. Reward per step: minus how far the
+control tick, or none, at a fixed height (continuous: any step in the 15 mm disc). Reward per step: minus how far the
 puck is from done, its distance to the reference path plus the length of path
 still ahead of its nearest point (m), so only pulling it along earns a return;
 the episode metric, the thesis's, is the Hausdorff distance between the puck's
@@ -22,6 +22,7 @@ from scipy.spatial.distance import directed_hausdorff
 
 from taspl_core.method.task_spec import TaskSpec
 from taspl_core.robot import Workspace
+from taspl_core.robot.steps import StepBox
 from taspl_sim.models.scenes import ObjectPullingGeometry, object_pulling_xml
 from taspl_sim.tasks import reference_path
 from taspl_sim.tasks.base import Poses, RobotTask
@@ -117,6 +118,8 @@ def expert_direction(s: np.ndarray, dead_band: float = 0.0) -> np.ndarray:
 class ObjectPullingTask(RobotTask):
     name = NAME
     actions = ACTIONS
+    steps = StepBox(axes=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)), scale=max(STEP_SIZES), disc=True)
+    """Continuous: any XY step up to the discrete set's longest, in every direction."""
     workspace = WORKSPACE
     tracked_bodies = ("puck", "tool")
     velocity_of = ()

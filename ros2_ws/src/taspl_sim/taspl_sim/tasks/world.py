@@ -2,7 +2,8 @@
 
 `TaskWorld` is what both the Gymnasium environment and the `sim` node hold:
 the model and data, the arm's joint indices, and the `CartesianStepper`
-that turns one discrete action into a joint command. `true_dynamics` is the
+that turns one action (an index into the task's steps, or a box action of its
+continuous steps: `continuous`) into a joint command. `true_dynamics` is the
 TrueDynamics hook: it steps copies of the live state, never the live one.
 """
 
@@ -15,6 +16,7 @@ import mujoco
 import numpy as np
 
 from taspl_core.robot import JOINT_NAMES, NOMINAL_Q, CartesianStepper
+from taspl_core.robot.steps import step_deltas
 from taspl_sim.tasks.base import RobotTask
 
 SPEED_MARGIN = 0.1
@@ -25,8 +27,11 @@ SPEED_MARGIN = 0.1
 class TaskWorld:
     """One task's physics at `model.opt.timestep`, advanced a control period at a time."""
 
-    def __init__(self, task: RobotTask, control_period: float = 0.05) -> None:
+    def __init__(
+        self, task: RobotTask, control_period: float = 0.05, continuous: bool = False
+    ) -> None:
         self.task = task
+        self.continuous = continuous
         self.model = mujoco.MjModel.from_xml_string(task.xml)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
@@ -51,7 +56,7 @@ class TaskWorld:
         reset): every joint both scenes share keeps its position and velocity, the clock runs
         on, and where the new geometry holds the objects elsewhere (`task.holding_tool`) the
         arm is moved there at once, as a person would rebuild the cell around it."""
-        new = TaskWorld(task, self.command_period)
+        new = TaskWorld(task, self.command_period, self.continuous)
         for i in range(self.model.njnt):
             name = self.model.joint(i).name
             try:
@@ -170,9 +175,14 @@ class TaskWorld:
                 every()
         mujoco.mj_kinematics(self.model, self.data)
 
-    def step_action(self, action: int) -> np.ndarray:
+    def action_set(self) -> np.ndarray:
+        """The task's discrete steps as this world takes them: indices, or box actions."""
+        n = len(self.task.actions)
+        return self.task.steps.action(self.task.actions) if self.continuous else np.arange(n)
+
+    def step_action(self, action: int | np.ndarray) -> np.ndarray:
         """One control tick: the action through the stepper, then a control period of physics."""
-        self.apply(self.stepper.step(self.task.actions[int(action)]).q)
+        self.apply(self.stepper.step(step_deltas(self.task, action, self.continuous)[0]).q)
         self.advance()
         return self.state()
 
@@ -180,7 +190,7 @@ class TaskWorld:
         """Batched (s, a) -> s' from copies of the live world (the arm as it is now, unless the
         task's state fixes the tool position, as the puck's does)."""
         s = np.atleast_2d(np.asarray(s, dtype=float))
-        a = np.broadcast_to(np.asarray(a, dtype=int).reshape(-1), (len(s),))
+        deltas = np.broadcast_to(step_deltas(self.task, a, self.continuous), (len(s), 3))
         out = np.empty_like(s)
         scratch = self._scratch
         for k in range(len(s)):
@@ -190,7 +200,7 @@ class TaskWorld:
             if tool is not None and np.linalg.norm(tool[:2] - self.tool_position()[:2]) > 1e-3:
                 q = self._place_arm(scratch, tool, stepper.q)
                 stepper.reset(q, target=tool)
-            scratch.ctrl[:] = stepper.step(self.task.actions[int(a[k])]).q
+            scratch.ctrl[:] = stepper.step(deltas[k]).q
             for _ in range(self.substeps):
                 mujoco.mj_step(self.model, scratch)
             mujoco.mj_kinematics(self.model, scratch)
