@@ -12,7 +12,7 @@ from taspl_core.bags.retraining import check_topics, extract, retrain
 from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.settings import AgentConfig
 from taspl_core.nodes.bag_info import project_typestore
-from taspl_core.robot.steps import CONTINUOUS_ACTION, StepBox
+from taspl_core.robot.steps import CONTINUOUS_ACTION, StepBox, checked_action
 from tests.core.test_agent import SPEC, new_agent, physics
 
 TYPES = {
@@ -57,8 +57,8 @@ def write_teaching_bag(
 ) -> int:
     """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections.
     `killed`: flushed after each episode and never closed, as a recorder killed mid-run.
-    `box`: continuous steps, the push a - 1 for box action a in [-1, 1] (a discrete step's
-    push is its index - 1)."""
+    `box`: continuous steps, the push a - 1 for box action a in [-1, 1]; a discrete step's
+    push is its index - 1, its delta (index - 1) x 2 cm along x, as `box` would have it."""
     store = store or project_typestore()
     types = store.types
 
@@ -118,7 +118,8 @@ def write_teaching_bag(
                 ),
             )
             if box is None:
-                a, index, delta = int(rng.integers(3)), None, (0.0, 0.0, 0.0)
+                a, index = int(rng.integers(3)), None
+                delta = (0.02 * (a - 1), 0.0, 0.0)
             else:
                 b = float(rng.uniform(-1.0, 1.0))
                 a, index, delta = b + 1.0, CONTINUOUS_ACTION, box.delta([b])
@@ -189,27 +190,52 @@ def test_continuous_steps_retrain_a_continuous_f_and_are_refused_by_a_discrete_o
     tmp_path: Path,
 ) -> None:
     """E's actions are the box actions of the steps' deltas: f learns the push of an action
-    no discrete step has; a discrete agent cannot index them and says so."""
+    no discrete step has. A discrete agent cannot index them: its f is refused with why,
+    while its pi_o still retrains from the corrections."""
     box = StepBox(axes=((1.0, 0.0, 0.0),), scale=0.02)
     write_teaching_bag(tmp_path / "bag", episodes=10, box=box)
     spec = SPEC.with_continuous_actions(1)
     agent = PilotingAgent.create(spec, (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem"), seed=0)
-    data = extract([tmp_path / "bag"], agent, project_typestore(), box.action)
+    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(box, 1e-6))
     s, a, s2 = data.triplets
-    assert a.shape == (10 * 99, 1) and len(np.unique(a)) == len(a)  # not a grid
+    assert a.shape == (10 * 99, 1) and len(np.unique(a)) == len(a) and not data.refused
     for i in range(0, len(s), 37):
         np.testing.assert_allclose(s2[i], physics(s[i], a[i, 0] + 1.0))
     retrain(agent, data, "dynamics", policy_updates=0, fdm_updates=1500, progress=False)
     x = np.array([0.1, 0.02])
-    for b in (-0.8, 0.3):
+    for b in (-0.8, 0.6):
         np.testing.assert_allclose(
             agent.predict_next(x, np.array([b])), physics(x, b + 1), atol=0.01
         )
 
-    with pytest.raises(ValueError, match=r"action 4294967295 is none of.*--iidm cem"):
-        extract([tmp_path / "bag"], new_agent(), project_typestore())
+    discrete = new_agent()
+    data = extract([tmp_path / "bag"], discrete, project_typestore())
+    assert "action 4294967295 is none of" in data.refused and "--iidm cem" in data.refused
+    with pytest.raises(ValueError, match="action 4294967295 is none of"):
+        retrain(discrete, data, "dynamics", policy_updates=0, fdm_updates=10, progress=False)
+    assert retrain(discrete, data, "policy", policy_updates=10, fdm_updates=0, progress=False)
     with pytest.raises(ValueError, match="need the task's box_action"):
         extract([tmp_path / "bag"], agent, project_typestore())
+
+
+def test_a_continuous_f_retrains_from_discrete_steps_and_refuses_steps_off_its_axes(
+    tmp_path: Path,
+) -> None:
+    """A bag of discrete steps: the continuous agent's actions are their deltas' box actions
+    (index - 1 here); a step along an axis the box lacks is refused, not projected."""
+    write_teaching_bag(tmp_path / "bag", episodes=2)
+    agent = PilotingAgent.create(
+        SPEC.with_continuous_actions(1), (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem")
+    )
+    along_x = StepBox(axes=((1.0, 0.0, 0.0),), scale=0.02)
+    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(along_x, 1e-6))
+    s, a, s2 = data.triplets
+    assert set(np.unique(a)) == {-1.0, 0.0, 1.0}
+    for i in range(0, len(s), 23):
+        np.testing.assert_allclose(s2[i], physics(s[i], a[i, 0] + 1.0))
+    along_y = StepBox(axes=((0.0, 1.0, 0.0),), scale=0.02)
+    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(along_y, 1e-6))
+    assert "is no continuous step" in data.refused and not len(data.triplets[0])
 
 
 def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:

@@ -10,6 +10,7 @@ import pytest
 from taspl_core.robot import CartesianStepper
 from taspl_core.robot.step_gate import RejectedStep, StepGate
 from taspl_core.robot.steps import CONTINUOUS_ACTION
+from taspl_msgs.msg import StepCommand
 from taspl_sim.tasks.registry import make_task
 from taspl_sim.tasks.world import TaskWorld
 
@@ -17,11 +18,15 @@ PERIOD = 0.05
 STALE = 3 * PERIOD
 
 
-@pytest.fixture
-def start_q() -> np.ndarray:
-    world = TaskWorld(make_task("car_balance"))
+def start_q_of(task_name: str) -> np.ndarray:
+    world = TaskWorld(make_task(task_name))
     world.reset(np.random.default_rng(0))
     return world.joint_positions()
+
+
+@pytest.fixture
+def start_q() -> np.ndarray:
+    return start_q_of("car_balance")
 
 
 def gate_for(task_name: str = "car_balance") -> StepGate:
@@ -77,6 +82,9 @@ def test_a_step_beyond_the_workspace_is_clamped(start_q) -> None:
         (4, (0.0, 0.0, float("inf")), "bad_delta"),
         (4, (0.0, 0.0, 0.5), "bad_delta"),  # not what action 4 means
         (CONTINUOUS_ACTION, (0.0, 0.0, 0.021), "bad_delta"),  # past the car's 2 cm
+        (CONTINUOUS_ACTION, (0.0, 0.0, -0.021), "bad_delta"),
+        (CONTINUOUS_ACTION, (0.0, 0.0, 0.02 + 2e-6), "bad_delta"),  # past the tolerance
+        (CONTINUOUS_ACTION, (0.0, 0.0, 1e308), "bad_delta"),
         (CONTINUOUS_ACTION, (0.0, 0.0, float("nan")), "bad_delta"),
         (CONTINUOUS_ACTION, (0.005, 0.0, 0.0), "bad_delta"),  # the car steps along z only
     ],
@@ -103,13 +111,27 @@ def test_continuous_steps_move_the_tool_by_their_delta_within_the_tasks_box(star
     result = gate.step(CONTINUOUS_ACTION, np.array([0.0, 0.0, 0.0137]), 0.01)
     np.testing.assert_allclose(result.target - before, [0.0, 0.0, 0.0137], atol=1e-12)
 
-    puck = make_task("object_pulling")
+    result = gate.step(CONTINUOUS_ACTION, np.array([0.0, 0.0, -0.02 - 5e-7]), 0.02)
+    np.testing.assert_allclose(result.target - before, [0.0, 0.0, -0.0063 - 5e-7], atol=1e-12)
+
+    puck = gate_for("object_pulling")
+    puck.joint_state(start_q_of("object_pulling"), 0.0)
+    before = puck.step(0, puck.actions[0], 0.0).target
+    result = puck.step(CONTINUOUS_ACTION, np.array([-0.009, 0.011, 0.0]), 0.01)
+    assert not result.clamped
+    np.testing.assert_allclose(result.target - before, [-0.009, 0.011, 0.0], atol=1e-12)
+    with pytest.raises(RejectedStep, match="no continuous step"):
+        puck.step(CONTINUOUS_ACTION, np.array([0.012, 0.012, 0.0]), 0.02)
     disc = puck.steps
     assert disc.error(np.array([0.01, 0.01, 0.0]), 1e-6) == ""
     assert "no continuous step" in disc.error(np.array([0.012, 0.012, 0.0]), 1e-6)
     assert "no continuous step" in disc.error(np.array([0.0, 0.0, 0.001]), 1e-6)  # z is fixed
     np.testing.assert_allclose(disc.delta(disc.action([0.003, -0.011, 0.0])), [0.003, -0.011, 0])
     np.testing.assert_allclose(np.linalg.norm(disc.delta([1.0, 1.0])), 0.015)  # the disc's edge
+    # one-to-one: every box action its own step, the corners too (a clip would merge them)
+    box = np.random.default_rng(0).uniform(-1.0, 1.0, (1000, 2))
+    np.testing.assert_allclose(disc.action(disc.delta(box)), box, atol=1e-9)
+    assert StepCommand.CONTINUOUS == CONTINUOUS_ACTION
 
 
 def test_never_commands_from_stale_joint_states(start_q) -> None:

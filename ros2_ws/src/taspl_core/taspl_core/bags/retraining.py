@@ -36,6 +36,9 @@ NEEDED = {"policy": (STATE, APPLIED), "dynamics": (STATE, STEP, STATUS)}
 class BagData:
     pairs: tuple[np.ndarray, np.ndarray]
     triplets: tuple[np.ndarray, np.ndarray, np.ndarray]
+    refused: str = ""
+    """Why the bags' steps are no actions of the agent ('' if they are): f cannot be
+    retrained from them (pi_o still can)."""
 
 
 def check_topics(bags: Iterable[Path], which: str) -> None:
@@ -58,15 +61,17 @@ def extract(
     box_action: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> BagData:
     """D and E of the agent's task from the bags, checked against its TaskSpec. A continuous
-    agent's action is `box_action(delta)` of each step (the task's StepBox.action), so a bag
-    of discrete steps serves it too; a discrete agent's is the step's index, which must be
-    one of the task's (a continuous step's is not)."""
+    agent's action is `box_action(delta)` of each step (robot.steps.checked_action), so a
+    bag of discrete steps serves it too; a discrete agent's is the step's index, which must
+    be one of the task's (a continuous step's is not). Steps that are no actions leave E
+    empty and say why in `refused`."""
     spec = agent.spec
     if spec.continuous and box_action is None:
         raise ValueError(f"{spec.name}: a continuous agent's actions need the task's box_action")
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
     o_list, o_hat_list, s_list, a_list, s2_list = [], [], [], [], []
+    refused = ""
     for bag in bags:
         states: dict[tuple[int, int], np.ndarray] = {}
         episode_of: dict[tuple[int, int], int] = {}
@@ -79,15 +84,10 @@ def extract(
                 if s.shape == (spec.state_dim,) and np.all(np.isfinite(s)):
                     states[key] = s
             elif topic == STEP:
-                if spec.continuous:
-                    actions[key] = box_action([msg.delta.x, msg.delta.y, msg.delta.z])
-                elif not 0 <= msg.action < spec.num_actions:
-                    raise ValueError(
-                        f"{bag}: a step's action {msg.action} is none of {spec.name}'s "
-                        f"{spec.num_actions} (a continuous step? retrain f with --iidm cem)"
-                    )
-                else:
-                    actions[key] = int(msg.action)
+                try:
+                    actions[key] = _action(msg, spec, box_action)
+                except ValueError as err:
+                    refused = refused or f"{bag}: {err}"
             elif topic == APPLIED:
                 applied[key] = np.asarray(msg.h, dtype=float)
             else:
@@ -103,6 +103,8 @@ def extract(
                 s_list.append(states[key])
                 a_list.append(actions[key])
                 s2_list.append(states[nxt])
+    if refused:
+        s_list, a_list, s2_list = [], [], []
     return BagData(
         (_stack(o_list, spec.obs_dim), _stack(o_hat_list, spec.obs_dim)),
         (
@@ -110,7 +112,20 @@ def extract(
             _stack(a_list, spec.action_dim) if spec.continuous else np.asarray(a_list, np.int64),
             _stack(s2_list, spec.state_dim),
         ),
+        refused,
     )
+
+
+def _action(msg, spec, box_action: Callable[[np.ndarray], np.ndarray] | None):
+    """A StepCommand as the agent's action; ValueError where it is none."""
+    if spec.continuous:
+        return box_action([msg.delta.x, msg.delta.y, msg.delta.z])
+    if not 0 <= msg.action < spec.num_actions:
+        raise ValueError(
+            f"a step's action {msg.action} is none of {spec.name}'s {spec.num_actions} "
+            "(a continuous step? retrain f with --iidm cem)"
+        )
+    return int(msg.action)
 
 
 def _stack(rows: list[np.ndarray], dim: int) -> np.ndarray:
@@ -138,6 +153,8 @@ def retrain(
         result |= {"pairs": len(o), "policy_loss": agent.policy_loss}
     if which in ("dynamics", "both"):
         s, a, s2 = data.triplets
+        if data.refused:
+            raise ValueError(data.refused)
         if not len(s):
             raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
         for row in zip(s, a, s2, strict=True):

@@ -70,7 +70,7 @@ class GymTask:
     """Builds the env of (variant, params, continuous) itself, for tasks whose physics are
     fixed at construction (the robot tasks); its unwrapped env offers `task_spec` (the spec
     of that geometry and action space) and `true_dynamics(s, a)`."""
-    make_expert: Callable[[Any], Callable[[np.ndarray], int]] | None = None
+    make_expert: Callable[[Any], Callable[[np.ndarray], int | np.ndarray]] | None = None
     """The expert acting in a given TaskEnv, for tasks without a closed-form one."""
     make_teacher: Callable[..., Callable[[np.ndarray, int], np.ndarray]] | None = None
     """(env, original, TeacherConfig, rng) -> the task's own simulated teacher, in place of

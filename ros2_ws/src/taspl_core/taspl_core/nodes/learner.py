@@ -152,7 +152,7 @@ class Learner(Node):
             self.applied_pub.publish(
                 Correction(header=msg.header, h=list(correction.h), source=correction.source)
             )
-        action, delta = step_command(self.task, decision.action)
+        action, delta = step_command(self.task, decision.action, self.spec.continuous)
         cmd = StepCommand(header=msg.header, action=action)
         cmd.delta.x, cmd.delta.y, cmd.delta.z = (float(v) for v in delta)
         self.step_pub.publish(cmd)  # first: the rest is not on the robot's path

@@ -20,6 +20,8 @@ from taspl_core.graph.learner_setup import learner_agent
 from taspl_core.method.agent import IIDMS
 from taspl_core.nodes.bag_info import project_typestore
 from taspl_core.nodes.node_main import single_threaded_math
+from taspl_core.robot.step_gate import ControllerSettings
+from taspl_core.robot.steps import checked_action
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,7 +50,8 @@ def main(argv: list[str] | None = None) -> int:
         overrides = {} if args.iidm is None else {"iidm": args.iidm}
         agent, task = learner_agent(args.task, args.variant, args.seed, overrides)
         check_topics(args.bags, args.which)
-        data = extract(args.bags, agent, project_typestore(), task.steps.action)
+        box_action = checked_action(task.steps, ControllerSettings().delta_tolerance_m)
+        data = extract(args.bags, agent, project_typestore(), box_action)
         result = retrain(agent, data, args.which, args.policy_updates, args.fdm_updates)
     except (ValueError, FileNotFoundError) as exc:
         parser.exit(1, f"retrain: {exc}\n")

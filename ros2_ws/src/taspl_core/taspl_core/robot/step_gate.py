@@ -46,7 +46,9 @@ class ControllerSettings:
     resync_tolerance_rad: float = setting(
         0.05, "measured joints this far from the last command: restart from them"
     )
-    delta_tolerance_m: float = setting(1e-6, "a step's delta may differ from its action's by this")
+    delta_tolerance_m: float = setting(
+        1e-6, "a step's delta may differ from its action's (or leave the continuous steps) by this"
+    )
     step_topic: str = setting("/taspl/step", "StepCommand input")
     trusted_publishers: tuple[str, ...] = setting(
         ("learner",),

@@ -11,6 +11,7 @@ task (`StepBox.error`), so no publisher can ask for a longer step.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -28,15 +29,30 @@ never an index)."""
 
 @dataclass(frozen=True)
 class StepBox:
-    """Continuous tool steps: a in [-1, 1]^d is `scale * a @ axes` (m, world)."""
+    """Continuous tool steps: a in [-1, 1]^d is `scale * a @ axes` (m, world), or with `disc`
+    (d = 2) the box mapped one-to-one onto the unit disc first."""
 
     axes: tuple[tuple[float, float, float], ...]
-    """One unit direction (world) per action value."""
+    """One unit direction (world) per action value; orthonormal."""
     scale: float
     """m per unit of action: the longest step of the task's discrete set, so both reach as far."""
     disc: bool = False
-    """Clip a to the unit ball, so a planar step reaches as far in every direction (the box's
-    corners would be sqrt(2) longer diagonally)."""
+    """A planar step that reaches as far in every direction: the square is mapped onto the disc
+    by the elliptical grid map (one-to-one and smooth, so f learns one action per step; a clip
+    would send every corner to the same rim)."""
+
+    def __post_init__(self) -> None:
+        axes = np.asarray(self.axes, dtype=float)
+        if (
+            axes.ndim != 2
+            or axes.shape[1] != 3
+            or not np.allclose(axes @ axes.T, np.eye(len(axes)))
+        ):
+            raise ValueError(f"StepBox axes must be orthonormal 3-vectors, not {self.axes}")
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"StepBox scale must be a positive length, not {self.scale}")
+        if self.disc and len(axes) != 2:
+            raise ValueError("a StepBox disc has two axes")
 
     @property
     def dim(self) -> int:
@@ -46,22 +62,37 @@ class StepBox:
         """(..., d) actions -> (..., 3) displacements, m."""
         a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
         if self.disc:
-            a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1.0)
+            x, y = a[..., 0], a[..., 1]
+            a = np.stack([x * np.sqrt(1.0 - y * y / 2.0), y * np.sqrt(1.0 - x * x / 2.0)], -1)
         return self.scale * a @ np.asarray(self.axes, dtype=float)
 
     def action(self, delta: np.ndarray) -> np.ndarray:
         """(..., 3) displacements -> (..., d) actions: the inverse of `delta` on its steps."""
-        return np.asarray(delta, dtype=float) @ np.asarray(self.axes, dtype=float).T / self.scale
+        a = np.asarray(delta, dtype=float) @ np.asarray(self.axes, dtype=float).T / self.scale
+        if not self.disc:
+            return a
+        u, v = a[..., 0], a[..., 1]
+        r = 2.0 * np.sqrt(2.0)
+        s, t = 2.0 + u * u - v * v, 2.0 - u * u + v * v
+        x = 0.5 * (np.sqrt(np.maximum(s + r * u, 0.0)) - np.sqrt(np.maximum(s - r * u, 0.0)))
+        y = 0.5 * (np.sqrt(np.maximum(t + r * v, 0.0)) - np.sqrt(np.maximum(t - r * v, 0.0)))
+        return np.clip(np.stack([x, y], -1), -1.0, 1.0)
 
     def error(self, delta: np.ndarray, tolerance: float) -> str:
-        """Why `delta` is no step of this box ('' if it is, to within `tolerance` m)."""
-        nearest = self.delta(self.action(delta))
-        if np.max(np.abs(nearest - delta)) <= tolerance:
+        """Why `delta` is no step of this box ('' if it is, to within `tolerance` m): a
+        component off its axes, or a step past `scale` (per axis; in a disc, its length)."""
+        axes = np.asarray(self.axes, dtype=float)
+        delta = np.asarray(delta, dtype=float)
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge delta: inf, refused below
+            along = delta @ axes.T
+            off = np.max(np.abs(delta - along @ axes))
+            reach = np.linalg.norm(along) if self.disc else np.max(np.abs(along))
+        if off <= tolerance and reach <= self.scale + tolerance:
             return ""
         where = "in a disc" if self.disc else "along its axes"
         return (
             f"delta {np.round(delta, 6).tolist()} is no continuous step of this task "
-            f"(at most {self.scale} m {where} {list(self.axes)}; nearest {nearest.round(6).tolist()})"
+            f"(at most {self.scale} m {where} {list(self.axes)})"
         )
 
 
@@ -77,9 +108,23 @@ def step_deltas(task: RobotTaskDefinition, a: np.ndarray, continuous: bool) -> n
     return np.asarray(task.actions, dtype=float)[np.asarray(a, dtype=int).reshape(-1)]
 
 
-def step_command(task: RobotTaskDefinition, action: int | np.ndarray) -> tuple[int, np.ndarray]:
+def step_command(
+    task: RobotTaskDefinition, action: int | np.ndarray, continuous: bool
+) -> tuple[int, np.ndarray]:
     """StepCommand's (action, delta) for what the agent chose: an index and its step, or
-    CONTINUOUS_ACTION and the box action's step."""
-    if np.ndim(action) == 0:
-        return int(action), np.asarray(task.actions[int(action)], dtype=float)
-    return CONTINUOUS_ACTION, task.steps.delta(action)
+    (`continuous`) CONTINUOUS_ACTION and the box action's step."""
+    if continuous:
+        return CONTINUOUS_ACTION, task.steps.delta(np.reshape(action, task.steps.dim))
+    return int(action), np.asarray(task.actions[int(action)], dtype=float)
+
+
+def checked_action(steps: StepBox, tolerance: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A recorded step's delta -> its box action, refusing a delta that is no step of `steps`
+    (a bag of another task, or of a robot that stepped off its axes)."""
+
+    def action(delta: np.ndarray) -> np.ndarray:
+        if error := steps.error(np.asarray(delta, dtype=float), tolerance):
+            raise ValueError(error)
+        return steps.action(delta)
+
+    return action

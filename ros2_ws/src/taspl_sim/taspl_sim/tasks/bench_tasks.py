@@ -61,7 +61,7 @@ def _variants(task: str, descriptions: dict[str, str]) -> dict:
     return variants
 
 
-def _maker(task: str) -> Callable[[str, dict[str, float]], gym.Env]:
+def _maker(task: str) -> Callable[[str, dict[str, float], bool], gym.Env]:
     nominal = make_task(task)
     flags = {k for k, v in dataclasses.asdict(nominal.geometry).items() if isinstance(v, bool)}
     period = 1.0 / nominal.control_rate
@@ -79,7 +79,7 @@ def _maker(task: str) -> Callable[[str, dict[str, float]], gym.Env]:
     return make
 
 
-def _expert(env) -> Callable[[np.ndarray], int]:
+def _expert(env) -> Callable[[np.ndarray], int | np.ndarray]:
     """The expert acting through `env`'s action set with `env`'s true physics."""
     world = env.unwrapped.world
     return lambda s: expert_action(world, s)
