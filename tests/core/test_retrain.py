@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -142,6 +143,12 @@ def write_teaching_bag(
     return corrections
 
 
+def toy_steps(box: StepBox, continuous: bool):
+    """checked_action for the toy cart whose three discrete steps are box's -1, 0 and +1."""
+    toy = SimpleNamespace(steps=box, actions=box.delta(np.array([[-1.0], [0.0], [1.0]])))
+    return checked_action(toy, continuous, 1e-6)
+
+
 def test_extract_pairs_and_triplets_respecting_episodes(tmp_path: Path) -> None:
     corrections = write_teaching_bag(tmp_path / "bag")
     data = extract([tmp_path / "bag"], new_agent(), project_typestore())
@@ -196,7 +203,7 @@ def test_continuous_steps_retrain_a_continuous_f_and_are_refused_by_a_discrete_o
     write_teaching_bag(tmp_path / "bag", episodes=10, box=box)
     spec = SPEC.with_continuous_actions(1)
     agent = PilotingAgent.create(spec, (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem"), seed=0)
-    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(box, 1e-6))
+    data = extract([tmp_path / "bag"], agent, project_typestore(), toy_steps(box, True))
     s, a, s2 = data.triplets
     assert a.shape == (10 * 99, 1) and len(np.unique(a)) == len(a) and not data.refused
     for i in range(0, len(s), 37):
@@ -211,10 +218,15 @@ def test_continuous_steps_retrain_a_continuous_f_and_are_refused_by_a_discrete_o
     discrete = new_agent()
     data = extract([tmp_path / "bag"], discrete, project_typestore())
     assert "action 4294967295 is none of" in data.refused and "--iidm cem" in data.refused
-    with pytest.raises(ValueError, match="action 4294967295 is none of"):
-        retrain(discrete, data, "dynamics", policy_updates=0, fdm_updates=10, progress=False)
+    before = discrete.policy.predict(x)
+    for which in ("dynamics", "both"):  # refused before pi_o is touched
+        with pytest.raises(ValueError, match="action 4294967295 is none of"):
+            retrain(discrete, data, which, policy_updates=10, fdm_updates=10, progress=False)
+    np.testing.assert_array_equal(discrete.policy.predict(x), before)
     assert retrain(discrete, data, "policy", policy_updates=10, fdm_updates=0, progress=False)
-    with pytest.raises(ValueError, match="need the task's box_action"):
+    checked = extract([tmp_path / "bag"], discrete, project_typestore(), toy_steps(box, False))
+    assert "retrain f with --iidm cem, or pi_o alone with --which policy" in checked.refused
+    with pytest.raises(ValueError, match="need the step_action"):
         extract([tmp_path / "bag"], agent, project_typestore())
 
 
@@ -228,14 +240,19 @@ def test_a_continuous_f_retrains_from_discrete_steps_and_refuses_steps_off_its_a
         SPEC.with_continuous_actions(1), (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem")
     )
     along_x = StepBox(axes=((1.0, 0.0, 0.0),), scale=0.02)
-    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(along_x, 1e-6))
+    data = extract([tmp_path / "bag"], agent, project_typestore(), toy_steps(along_x, True))
     s, a, s2 = data.triplets
     assert set(np.unique(a)) == {-1.0, 0.0, 1.0}
     for i in range(0, len(s), 23):
         np.testing.assert_allclose(s2[i], physics(s[i], a[i, 0] + 1.0))
     along_y = StepBox(axes=((0.0, 1.0, 0.0),), scale=0.02)
-    data = extract([tmp_path / "bag"], agent, project_typestore(), checked_action(along_y, 1e-6))
+    data = extract([tmp_path / "bag"], agent, project_typestore(), toy_steps(along_y, True))
     assert "is no continuous step" in data.refused and not len(data.triplets[0])
+    # a discrete f checks each step's delta too: these are another task's steps
+    data = extract([tmp_path / "bag"], new_agent(), project_typestore(), toy_steps(along_y, False))
+    assert "is not the task's" in data.refused and not len(data.triplets[0])
+    data = extract([tmp_path / "bag"], new_agent(), project_typestore(), toy_steps(along_x, False))
+    assert not data.refused and len(data.triplets[0]) == 2 * 99
 
 
 def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:

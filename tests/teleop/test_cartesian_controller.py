@@ -130,6 +130,7 @@ def test_continuous_steps_move_the_tool_by_their_delta_within_the_tasks_box(star
     np.testing.assert_allclose(np.linalg.norm(disc.delta([1.0, 1.0])), 0.015)  # the disc's edge
     # one-to-one: every box action its own step, the corners too (a clip would merge them)
     box = np.random.default_rng(0).uniform(-1.0, 1.0, (1000, 2))
+    box = np.concatenate([box, [[1.0, 1.0], [-1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]]])
     np.testing.assert_allclose(disc.action(disc.delta(box)), box, atol=1e-9)
     assert StepCommand.CONTINUOUS == CONTINUOUS_ACTION
 

@@ -58,16 +58,16 @@ def extract(
     bags: Iterable[Path],
     agent: PilotingAgent,
     typestore,
-    box_action: Callable[[np.ndarray], np.ndarray] | None = None,
+    step_action: Callable[[int, np.ndarray], int | np.ndarray] | None = None,
 ) -> BagData:
-    """D and E of the agent's task from the bags, checked against its TaskSpec. A continuous
-    agent's action is `box_action(delta)` of each step (robot.steps.checked_action), so a
-    bag of discrete steps serves it too; a discrete agent's is the step's index, which must
-    be one of the task's (a continuous step's is not). Steps that are no actions leave E
-    empty and say why in `refused`."""
+    """D and E of the agent's task from the bags, checked against its TaskSpec. Each step's
+    action is `step_action(index, delta)` (robot.steps.checked_action: the index, or a
+    continuous agent's box action of the delta, so a bag of discrete steps serves it too),
+    or without it the index, which must be one of the task's. Steps that are no actions
+    leave E empty and say why in `refused`."""
     spec = agent.spec
-    if spec.continuous and box_action is None:
-        raise ValueError(f"{spec.name}: a continuous agent's actions need the task's box_action")
+    if spec.continuous and step_action is None:
+        raise ValueError(f"{spec.name}: a continuous agent's actions need the step_action")
     observed = np.asarray(spec.observed)
     e_o = np.asarray(spec.e_o)
     o_list, o_hat_list, s_list, a_list, s2_list = [], [], [], [], []
@@ -85,7 +85,7 @@ def extract(
                     states[key] = s
             elif topic == STEP:
                 try:
-                    actions[key] = _action(msg, spec, box_action)
+                    actions[key] = _action(msg, spec, step_action)
                 except ValueError as err:
                     refused = refused or f"{bag}: {err}"
             elif topic == APPLIED:
@@ -116,14 +116,14 @@ def extract(
     )
 
 
-def _action(msg, spec, box_action: Callable[[np.ndarray], np.ndarray] | None):
+def _action(msg, spec, step_action: Callable[[int, np.ndarray], int | np.ndarray] | None):
     """A StepCommand as the agent's action; ValueError where it is none."""
-    if spec.continuous:
-        return box_action([msg.delta.x, msg.delta.y, msg.delta.z])
+    if step_action is not None:
+        return step_action(int(msg.action), np.array([msg.delta.x, msg.delta.y, msg.delta.z]))
     if not 0 <= msg.action < spec.num_actions:
         raise ValueError(
             f"a step's action {msg.action} is none of {spec.name}'s {spec.num_actions} "
-            "(a continuous step? retrain f with --iidm cem)"
+            "(continuous steps? retrain f with --iidm cem, or pi_o alone with --which policy)"
         )
     return int(msg.action)
 
@@ -140,23 +140,24 @@ def retrain(
     fdm_updates: int,
     progress: bool = True,
 ) -> dict[str, float]:
-    """Fill the agent's D and/or E from `data` and fit the models on them."""
+    """Fill the agent's D and/or E from `data` and fit the models on them; a model that cannot
+    be fitted is refused before either is touched."""
     result: dict[str, float] = {}
+    o, o_hat = data.pairs
+    s, a, s2 = data.triplets
+    if which in ("dynamics", "both") and data.refused:
+        raise ValueError(data.refused)
+    if which in ("dynamics", "both") and not len(s):
+        raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
+    if which in ("policy", "both") and not len(o):
+        raise ValueError("the bags hold no applied corrections: nothing to learn pi_o from")
     if which in ("policy", "both"):
-        o, o_hat = data.pairs
-        if not len(o):
-            raise ValueError("the bags hold no applied corrections: nothing to learn pi_o from")
         for row in zip(o, o_hat, strict=True):
             agent.demos.add(*row)
         for _ in tqdm(range(policy_updates), desc="pi_o", unit="update", disable=not progress):
             agent.fit_policy_step()
         result |= {"pairs": len(o), "policy_loss": agent.policy_loss}
     if which in ("dynamics", "both"):
-        s, a, s2 = data.triplets
-        if data.refused:
-            raise ValueError(data.refused)
-        if not len(s):
-            raise ValueError("the bags hold no (s, a, s') transitions: nothing to learn f from")
         for row in zip(s, a, s2, strict=True):
             agent.dynamics.add(*row)
         for _ in tqdm(range(fdm_updates), desc="f", unit="update", disable=not progress):

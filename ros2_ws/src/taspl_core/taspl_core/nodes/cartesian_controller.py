@@ -125,7 +125,7 @@ class CartesianController(Node):
         )
         self.get_logger().info(
             f"cartesian controller for {p['task']} ({p['variant']}): {len(actions)} actions or "
-            f"continuous steps up to {steps.scale:g} m, "
+            f"continuous steps up to {steps.scale:g} m {steps.where}, "
             f"workspace {np.round(workspace.lower, 3).tolist()}.."
             f"{np.round(workspace.upper, 3).tolist()}; {p['step_topic']} -> "
             f"{p['command_topic']}; {p['robot_model']} at {p['speed_scale']:g} of its speed limits"

@@ -31,7 +31,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("bags", nargs="+", type=Path, help="bag folders of teaching runs")
     parser.add_argument("--task", required=True, help="task the bags were recorded in")
     parser.add_argument("--variant", default="nominal", help="variant the bags were recorded in")
-    parser.add_argument("--which", choices=("policy", "dynamics", "both"), default="both")
+    parser.add_argument(
+        "--which",
+        choices=("policy", "dynamics", "both"),
+        default="both",
+        help="the models to retrain: pi_o, f or both (both are refused before either is "
+        "fitted where one cannot be)",
+    )
     parser.add_argument(
         "--out", type=Path, required=True, help="folder for policy.pt / dynamics.pt"
     )
@@ -50,8 +56,9 @@ def main(argv: list[str] | None = None) -> int:
         overrides = {} if args.iidm is None else {"iidm": args.iidm}
         agent, task = learner_agent(args.task, args.variant, args.seed, overrides)
         check_topics(args.bags, args.which)
-        box_action = checked_action(task.steps, ControllerSettings().delta_tolerance_m)
-        data = extract(args.bags, agent, project_typestore(), box_action)
+        tolerance = ControllerSettings().delta_tolerance_m  # the controller's own check
+        step_action = checked_action(task, agent.spec.continuous, tolerance)
+        data = extract(args.bags, agent, project_typestore(), step_action)
         result = retrain(agent, data, args.which, args.policy_updates, args.fdm_updates)
     except (ValueError, FileNotFoundError) as exc:
         parser.exit(1, f"retrain: {exc}\n")

@@ -71,6 +71,7 @@ class StepBox:
         a = np.asarray(delta, dtype=float) @ np.asarray(self.axes, dtype=float).T / self.scale
         if not self.disc:
             return a
+        a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1.0)  # a hair past the rim
         u, v = a[..., 0], a[..., 1]
         r = 2.0 * np.sqrt(2.0)
         s, t = 2.0 + u * u - v * v, 2.0 - u * u + v * v
@@ -89,11 +90,16 @@ class StepBox:
             reach = np.linalg.norm(along) if self.disc else np.max(np.abs(along))
         if off <= tolerance and reach <= self.scale + tolerance:
             return ""
-        where = "in a disc" if self.disc else "along its axes"
         return (
-            f"delta {np.round(delta, 6).tolist()} is no continuous step of this task "
-            f"(at most {self.scale} m {where} {list(self.axes)})"
+            f"delta {np.array2string(delta, precision=6)} is no continuous step of this task: "
+            f"{reach:.6g} m against at most {self.scale} m {self.where}, {off:.3g} m off them"
         )
+
+    @property
+    def where(self) -> str:
+        """What the steps are, in words: their length's limit and their axes."""
+        kind = "in a disc over" if self.disc else "along each of"
+        return f"{kind} {[list(a) for a in self.axes]}"
 
 
 def task_spec(task: RobotTaskDefinition, continuous: bool) -> TaskSpec:
@@ -118,13 +124,32 @@ def step_command(
     return int(action), np.asarray(task.actions[int(action)], dtype=float)
 
 
-def checked_action(steps: StepBox, tolerance: float) -> Callable[[np.ndarray], np.ndarray]:
-    """A recorded step's delta -> its box action, refusing a delta that is no step of `steps`
-    (a bag of another task, or of a robot that stepped off its axes)."""
+def checked_action(
+    task: RobotTaskDefinition, continuous: bool, tolerance: float
+) -> Callable[[int, np.ndarray], int | np.ndarray]:
+    """A recorded step (StepCommand's action and delta) -> the agent's action: its index, or
+    (`continuous`) its delta's box action. ValueError for a step that is none of the task's,
+    to within `tolerance` m (a bag of another task, or continuous steps for a discrete f)."""
+    actions = np.asarray(task.actions, dtype=float)
 
-    def action(delta: np.ndarray) -> np.ndarray:
-        if error := steps.error(np.asarray(delta, dtype=float), tolerance):
-            raise ValueError(error)
-        return steps.action(delta)
+    def action(index: int, delta: np.ndarray) -> int | np.ndarray:
+        delta = np.asarray(delta, dtype=float)
+        if continuous:
+            if error := task.steps.error(delta, tolerance):
+                raise ValueError(error)
+            return task.steps.action(delta)
+        if index == CONTINUOUS_ACTION:
+            raise ValueError(
+                "continuous steps (a learner with iidm cem): retrain f with --iidm cem, "
+                "or pi_o alone with --which policy"
+            )
+        if not 0 <= index < len(actions):
+            raise ValueError(f"action {index} is none of the task's {len(actions)}")
+        if np.max(np.abs(delta - actions[index])) > tolerance:
+            raise ValueError(
+                f"step {index}'s delta {np.array2string(delta, precision=6)} is not the "
+                f"task's {actions[index].tolist()}: a bag of another task?"
+            )
+        return int(index)
 
     return action
