@@ -9,7 +9,7 @@ import numpy as np
 
 from taspl_core.method.settings import setting
 from taspl_core.robot.cartesian import CartesianStepper, StepResult, Workspace
-from taspl_core.robot.steps import CONTINUOUS_ACTION, StepBox
+from taspl_core.robot.steps import StepBox, step_error
 from taspl_core.robot.task_registry import make_task
 
 
@@ -168,21 +168,9 @@ class StepGate:
         delta that is not finite, not the action's, or (CONTINUOUS_ACTION) not
         one of the task's continuous steps.
         """
-        if action != CONTINUOUS_ACTION and not 0 <= action < len(self.actions):
-            raise RejectedStep(
-                "bad_action", f"action {action} is outside the task's {len(self.actions)} actions"
-            )
         delta = np.asarray(delta, dtype=float)
-        if not np.all(np.isfinite(delta)):
-            raise RejectedStep("bad_delta", f"delta {delta.tolist()} is not finite")
-        if action == CONTINUOUS_ACTION:
-            if error := self.steps.error(delta, self.delta_tolerance):
-                raise RejectedStep("bad_delta", error)
-        elif np.max(np.abs(delta - self.actions[action])) > self.delta_tolerance:
-            raise RejectedStep(
-                "bad_delta",
-                f"delta {delta.tolist()} is not action {action}'s {self.actions[action].tolist()}",
-            )
+        if refusal := step_error(self.actions, self.steps, action, delta, self.delta_tolerance):
+            raise RejectedStep(*refusal)
         since = t - self._command_time
         if not self.lockstep and (since == 0.0 or 0.0 <= since < self.min_interval_s):
             raise RejectedStep(

@@ -119,9 +119,29 @@ def step_command(
 ) -> tuple[int, np.ndarray]:
     """StepCommand's (action, delta) for what the agent chose: an index and its step, or
     (`continuous`) CONTINUOUS_ACTION and the box action's step."""
-    if continuous:
-        return CONTINUOUS_ACTION, task.steps.delta(np.reshape(action, task.steps.dim))
-    return int(action), np.asarray(task.actions[int(action)], dtype=float)
+    delta = step_deltas(task, action, continuous)[0]
+    return (CONTINUOUS_ACTION if continuous else int(action)), delta
+
+
+def step_error(
+    actions: np.ndarray, steps: StepBox, action: int, delta: np.ndarray, tolerance: float
+) -> tuple[str, str] | None:
+    """Why StepCommand's (action, delta) is no step of the task: (counter, message), or None.
+    An index must be one of `actions` with its delta to within `tolerance` m; a
+    CONTINUOUS_ACTION's delta one of `steps`."""
+    if action != CONTINUOUS_ACTION and not 0 <= action < len(actions):
+        return "bad_action", f"action {action} is outside the task's {len(actions)} actions"
+    if not np.all(np.isfinite(delta)):
+        return "bad_delta", f"delta {delta.tolist()} is not finite"
+    if action == CONTINUOUS_ACTION:
+        error = steps.error(delta, tolerance)
+        return ("bad_delta", error) if error else None
+    if np.max(np.abs(delta - actions[action])) > tolerance:
+        return (
+            "bad_delta",
+            f"delta {delta.tolist()} is not the task's action {action}, {actions[action].tolist()}",
+        )
+    return None
 
 
 def checked_action(
@@ -143,13 +163,8 @@ def checked_action(
                 "continuous steps (a learner with iidm cem): retrain f with --iidm cem, "
                 "or pi_o alone with --which policy"
             )
-        if not 0 <= index < len(actions):
-            raise ValueError(f"action {index} is none of the task's {len(actions)}")
-        if np.max(np.abs(delta - actions[index])) > tolerance:
-            raise ValueError(
-                f"step {index}'s delta {np.array2string(delta, precision=6)} is not the "
-                f"task's {actions[index].tolist()}: a bag of another task?"
-            )
+        if refusal := step_error(actions, task.steps, index, delta, tolerance):
+            raise ValueError(f"{refusal[1]} (a bag of another task?)")
         return int(index)
 
     return action
