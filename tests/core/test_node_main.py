@@ -75,3 +75,33 @@ def test_a_node_whose_rclpy_teardown_hangs_still_exits_saying_where() -> None:
     assert out.returncode == 1, (out.stdout, out.stderr)
     assert "closed" in out.stdout
     assert "Timeout" in out.stderr and "destroy_node" in out.stderr, out.stderr
+
+
+SPIN_CHILD = """
+import json, time
+import rclpy
+from rclpy.experimental import EventsExecutor
+from taspl_core.nodes.node_main import spin_for
+
+rclpy.init()
+node = rclpy.create_node("spin_probe")
+fired = []
+node.create_timer(0.002, lambda: fired.append(time.monotonic()))
+executor = EventsExecutor()
+executor.add_node(node)
+start = time.monotonic()
+spin_for(executor, 0.3)
+print(json.dumps({"fired": len(fired), "took": time.monotonic() - start}))
+"""
+
+
+def test_spin_for_runs_many_callbacks_in_one_call_and_returns_on_time() -> None:
+    # The nodes' loop: callbacks run in the executor's C++ loop for the whole slice (spin_once
+    # would return after the first), and the slice ends so a stop request is seen.
+    out = subprocess.run(
+        [sys.executable, "-c", SPIN_CHILD], capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report["fired"] >= 10, report
+    assert 0.25 <= report["took"] < 2.0, report

@@ -11,7 +11,8 @@
    budget of (2) leaves a control period for everything but physics;
 5. what taking one pose costs a subscriber process (the events executor, as
    the nodes spin): as rclpy's message object, and as bytes read with
-   `pose_cdr.read_pose_stamped`, the tracker's way.
+   `pose_cdr.read_pose_stamped`, the tracker's way; and the bytes again with a
+   Python loop of `spin_once` (one return to Python a callback).
 The sim and tracker run as real processes on a private ROS domain.
 """
 
@@ -202,12 +203,14 @@ def publish_cost(task: str, messages: int) -> tuple[float, float]:
         return alone, subscribed
 
 
-def _take_poses(domain: int, raw: bool, messages: int, result: Any) -> None:
-    """A subscriber process: its CPU (us) per pose taken, from the second pose on."""
+def _take_poses(domain: int, raw: bool, messages: int, result: Any, per_message: bool) -> None:
+    """A subscriber process: its CPU (us) per pose taken, from the second pose on; spun as
+    the nodes spin (`spin_for`), or `per_message` by a Python loop of `spin_once`."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from rclpy.experimental import EventsExecutor
 
+    from taspl_core.nodes.node_main import spin_for
     from taspl_sim.nodes.common import LOCKSTEP_QOS
     from taspl_sim.nodes.pose_cdr import read_pose_stamped
 
@@ -227,14 +230,18 @@ def _take_poses(domain: int, raw: bool, messages: int, result: Any) -> None:
         executor.add_node(node)
         deadline = time.monotonic() + 60
         while len(taken) < messages and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+            if per_message:
+                executor.spin_once(timeout_sec=0.1)
+            else:
+                spin_for(executor, 0.1)
         result.put((taken[-1] - taken[0]) / (len(taken) - 1) * 1e6 if len(taken) > 1 else None)
         node.destroy_node()
 
 
 def take_cost(messages: int) -> dict[str, float]:
     """CPU (us) a subscriber process spends per packed pose it takes: rclpy's message object
-    against the bytes (a raw subscription, read with pose_cdr), the sim's QoS, bursts of 10."""
+    against the bytes (a raw subscription, read with pose_cdr), and the bytes with a Python
+    loop of spin_once, the sim's QoS, bursts of 10."""
     import multiprocessing
 
     import rclpy
@@ -250,11 +257,10 @@ def take_cost(messages: int) -> dict[str, float]:
         node = rclpy.create_node("bench_publisher", context=ctx)
         pub = node.create_publisher(PoseStamped, "/bench/pose", LOCKSTEP_QOS)
         pack = pose_stamped_packer("world")
-        for kind in ("message", "bytes"):
+        for kind in ("message", "bytes", "bytes, spin_once"):
             result = spawn.Queue()
-            taker = spawn.Process(
-                target=_take_poses, args=(domain, kind == "bytes", messages, result)
-            )
+            args = (domain, kind != "message", messages, result, kind == "bytes, spin_once")
+            taker = spawn.Process(target=_take_poses, args=args)
             taker.start()
             deadline = time.monotonic() + 30
             while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
@@ -333,6 +339,7 @@ def main() -> None:
     print("\n| a pose taken by a subscriber | CPU us |\n|---|---|")
     print(f"| as rclpy's message object | {cost['message']:.1f} |")
     print(f"| as bytes, read_pose_stamped (the tracker) | {cost['bytes']:.1f} |")
+    print(f"| as bytes, one spin_once a callback | {cost['bytes, spin_once']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ import faulthandler
 import os
 import signal
 import sys
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -25,6 +24,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from threadpoolctl import threadpool_limits
 
@@ -32,6 +32,8 @@ from taspl_core.graph.node_params import node_parameters
 from taspl_core.method.settings import as_type_of, flat_settings
 
 DRAIN_SECONDS = 0.3
+SPIN_SLICE_S = 0.1
+"""How long the executor runs callbacks between checks of a stop request and `done`."""
 TEARDOWN_S = 5.0
 """rclpy's teardown after the node's close() may take this long. Past it, the threads' stacks
 go to stderr and the process exits 1 (faulthandler's watchdog needs no GIL): rclpy 7.1.6's
@@ -141,6 +143,12 @@ def help_or_init(
     return None
 
 
+def spin_for(executor: Any, seconds: float) -> None:
+    """Run the executor's callbacks for `seconds`, the loop in C++: `spin_once` returns to
+    Python after each callback, 15 % more CPU a message taken (docs/benchmarks.md)."""
+    executor.spin_until_future_complete(Future(), timeout_sec=seconds)  # a future never done
+
+
 def spin_node(
     make_node: Callable[[], Node],
     name: str,
@@ -179,10 +187,9 @@ def spin_node(
             return 1
         executor.add_node(node)
         while not stop and rclpy.ok() and not done(node):
-            executor.spin_once(timeout_sec=0.1)
-        deadline = time.monotonic() + DRAIN_SECONDS
-        while time.monotonic() < deadline and rclpy.ok():
-            executor.spin_once(timeout_sec=0.02)
+            spin_for(executor, SPIN_SLICE_S)
+        if rclpy.ok():
+            spin_for(executor, DRAIN_SECONDS)
     except ExternalShutdownException:
         pass
     finally:
