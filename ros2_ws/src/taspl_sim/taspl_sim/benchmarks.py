@@ -241,7 +241,8 @@ def _take_poses(domain: int, raw: bool, messages: int, result: Any, per_message:
 def take_cost(messages: int) -> dict[str, float]:
     """CPU (us) a subscriber process spends per packed pose it takes: rclpy's message object
     against the bytes (a raw subscription, read with pose_cdr), and the bytes with a Python
-    loop of spin_once, the sim's QoS, bursts of 10."""
+    loop of spin_once, the sim's QoS, bursts of 10; each kind twice, in an order and then its
+    reverse (the mean), so a machine's drift weighs on every kind alike."""
     import multiprocessing
 
     import rclpy
@@ -252,12 +253,13 @@ def take_cost(messages: int) -> dict[str, float]:
 
     spawn = multiprocessing.get_context("spawn")
     domain = random.randint(150, 230)
-    cost: dict[str, float] = {}
+    kinds = ("message", "bytes", "bytes, spin_once")
+    runs: dict[str, list[float]] = {kind: [] for kind in kinds}
     with _ros_context(domain) as ctx:
         node = rclpy.create_node("bench_publisher", context=ctx)
         pub = node.create_publisher(PoseStamped, "/bench/pose", LOCKSTEP_QOS)
         pack = pose_stamped_packer("world")
-        for kind in ("message", "bytes", "bytes, spin_once"):
+        for kind in (*kinds, *reversed(kinds)):
             result = spawn.Queue()
             args = (domain, kind != "message", messages, result, kind == "bytes, spin_once")
             taker = spawn.Process(target=_take_poses, args=args)
@@ -270,14 +272,14 @@ def take_cost(messages: int) -> dict[str, float]:
                 pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
                 if i % 10 == 9:
                     time.sleep(0.001)
-            cost[kind] = result.get(timeout=60)
-            if cost[kind] is None:
+            if (cost := result.get(timeout=60)) is None:
                 raise RuntimeError(f"the subscriber took fewer than 2 of {messages} poses")
+            runs[kind].append(cost)
             taker.join(10)
             while pub.get_subscription_count() > 0 and time.monotonic() < deadline + 30:
                 time.sleep(0.05)
         node.destroy_node()
-    return cost
+    return {kind: sum(costs) / len(costs) for kind, costs in runs.items()}
 
 
 def _period(task: str, raw: float) -> tuple[int, float]:
