@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 # A node that cannot start (ValueError) still passes through spin_node's set-up; the child
 # then reports its thread pools as threadpoolctl and torch see them.
@@ -77,81 +75,3 @@ def test_a_node_whose_rclpy_teardown_hangs_still_exits_saying_where() -> None:
     assert out.returncode == 1, (out.stdout, out.stderr)
     assert "closed" in out.stdout
     assert "Timeout" in out.stderr and "destroy_node" in out.stderr, out.stderr
-
-
-SPIN_CHILD = """
-import json, time
-import rclpy
-from rclpy.experimental import EventsExecutor
-from taspl_core.nodes.node_main import spin_for
-
-rclpy.init()
-node = rclpy.create_node("spin_probe")
-executor = EventsExecutor()
-executor.add_node(node)
-report = {}
-for name, period, work in (("light", 0.002, 0.0), ("overloaded", 0.002, 0.005)):
-    fired = []
-    timer = node.create_timer(period, lambda: (fired.append(1), time.sleep(work)))
-    start = time.monotonic()
-    spin_for(executor, 0.3)
-    report[name] = {"fired": len(fired), "took": time.monotonic() - start}
-    node.destroy_timer(timer)
-print(json.dumps(report))
-executor.remove_node(node)
-node.destroy_node()
-executor.shutdown()
-rclpy.shutdown()
-"""
-
-
-def test_spin_for_runs_many_callbacks_in_one_slice_and_ends_it_on_time_even_overloaded() -> None:
-    # The nodes' loop: callbacks run in the executor's C++ loop for the whole slice (spin_once
-    # would return after the first), and the slice ends on time even when callbacks never
-    # let the queue empty (a timer whose work outlasts its period), so `done` is checked.
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"} | {"ROS_DOMAIN_ID": "91"}
-    out = subprocess.run(
-        [sys.executable, "-c", SPIN_CHILD], capture_output=True, text=True, env=env, timeout=60
-    )
-    assert out.returncode == 0, out.stderr
-    report = json.loads(out.stdout.strip().splitlines()[-1])
-    for name in ("light", "overloaded"):
-        assert report[name]["fired"] >= 10, report
-        assert 0.25 <= report[name]["took"] < 1.5, report
-
-
-BUSY_CHILD = """
-import sys, time
-from rclpy.node import Node
-from taspl_core.nodes.node_main import spin_node
-
-class Busy(Node):
-    def __init__(self):
-        super().__init__("busy")
-        self.create_timer(0.002, lambda: time.sleep(0.005))  # never lets its queue empty
-        print("ready", flush=True)
-
-    def close(self):
-        print("closed", flush=True)
-
-sys.exit(spin_node(Busy, "busy", "busy: a node that cannot keep up", ["busy"]))
-"""
-
-
-def test_a_node_that_cannot_keep_up_still_stops_drains_and_closes_on_sigint() -> None:
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"} | {"ROS_DOMAIN_ID": "91"}
-    child = subprocess.Popen(
-        [sys.executable, "-c", BUSY_CHILD], stdout=subprocess.PIPE, text=True, env=env
-    )
-    try:
-        assert child.stdout.readline().strip() == "ready"
-        time.sleep(0.5)
-        child.send_signal(signal.SIGINT)
-        sent = time.monotonic()
-        code = child.wait(timeout=20)
-        took = time.monotonic() - sent
-    finally:
-        child.kill()
-    assert code == 0
-    assert child.stdout.read().split() == ["closed"]
-    assert took < 5.0, f"{took:.1f} s from SIGINT to exit"

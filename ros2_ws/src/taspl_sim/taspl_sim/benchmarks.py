@@ -11,8 +11,8 @@
    budget of (2) leaves a control period for everything but physics;
 5. what taking one pose costs a subscriber process (the events executor, as
    the nodes spin): as rclpy's message object, and as bytes read with
-   `pose_cdr.read_pose_stamped`, the tracker's way; and the bytes again with a
-   Python loop of `spin_once` (one return to Python a callback).
+   `pose_cdr.read_pose_stamped`, the tracker's way; and the bytes again in the
+   executor's C++ loop instead of one `spin_once` from Python a callback.
 The sim and tracker run as real processes on a private ROS domain.
 """
 
@@ -203,14 +203,15 @@ def publish_cost(task: str, messages: int) -> tuple[float, float]:
         return alone, subscribed
 
 
-def _take_poses(domain: int, raw: bool, messages: int, result: Any, per_message: bool) -> None:
+def _take_poses(domain: int, raw: bool, messages: int, result: Any, own_loop: bool) -> None:
     """A subscriber process: its CPU (us) per pose taken, from the second pose on; spun as
-    the nodes spin (`spin_for`), or `per_message` by a Python loop of `spin_once`."""
+    the nodes spin (a Python loop of `spin_once`), or `own_loop` in the executor's C++ loop
+    (`spin_until_future_complete` for 0.1 s slices: not adopted, docs/benchmarks.md)."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
 
-    from taspl_core.nodes.node_main import spin_for
     from taspl_sim.nodes.common import LOCKSTEP_QOS
     from taspl_sim.nodes.pose_cdr import read_pose_stamped
 
@@ -230,18 +231,18 @@ def _take_poses(domain: int, raw: bool, messages: int, result: Any, per_message:
         executor.add_node(node)
         deadline = time.monotonic() + 60
         while len(taken) < messages and time.monotonic() < deadline:
-            if per_message:
-                executor.spin_once(timeout_sec=0.1)
+            if own_loop:
+                executor.spin_until_future_complete(Future(), timeout_sec=0.1)
             else:
-                spin_for(executor, 0.1)
+                executor.spin_once(timeout_sec=0.1)
         result.put((taken[-1] - taken[0]) / (len(taken) - 1) * 1e6 if len(taken) > 1 else None)
         node.destroy_node()
 
 
 def take_cost(messages: int) -> dict[str, float]:
     """CPU (us) a subscriber process spends per packed pose it takes: rclpy's message object
-    against the bytes (a raw subscription, read with pose_cdr), and the bytes with a Python
-    loop of spin_once, the sim's QoS, bursts of 10; each kind twice, in an order and then its
+    against the bytes (a raw subscription, read with pose_cdr), and the bytes in the
+    executor's own loop, the sim's QoS, bursts of 10; each kind twice, in an order and then its
     reverse (the mean), so a machine's drift weighs on every kind alike."""
     import multiprocessing
 
@@ -253,7 +254,7 @@ def take_cost(messages: int) -> dict[str, float]:
 
     spawn = multiprocessing.get_context("spawn")
     domain = random.randint(150, 230)
-    kinds = ("message", "bytes", "bytes, spin_once")
+    kinds = ("message", "bytes", "bytes, own loop")
     runs: dict[str, list[float]] = {kind: [] for kind in kinds}
     with _ros_context(domain) as ctx:
         node = rclpy.create_node("bench_publisher", context=ctx)
@@ -261,7 +262,7 @@ def take_cost(messages: int) -> dict[str, float]:
         pack = pose_stamped_packer("world")
         for kind in (*kinds, *reversed(kinds)):
             result = spawn.Queue()
-            args = (domain, kind != "message", messages, result, kind == "bytes, spin_once")
+            args = (domain, kind != "message", messages, result, kind == "bytes, own loop")
             taker = spawn.Process(target=_take_poses, args=args)
             taker.start()
             deadline = time.monotonic() + 30
@@ -341,7 +342,7 @@ def main() -> None:
     print("\n| a pose taken by a subscriber | CPU us |\n|---|---|")
     print(f"| as rclpy's message object | {cost['message']:.1f} |")
     print(f"| as bytes, read_pose_stamped (the tracker) | {cost['bytes']:.1f} |")
-    print(f"| as bytes, one spin_once a callback | {cost['bytes, spin_once']:.1f} |")
+    print(f"| as bytes, the executor's own loop | {cost['bytes, own loop']:.1f} |")
 
 
 if __name__ == "__main__":

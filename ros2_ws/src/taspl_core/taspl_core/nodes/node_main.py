@@ -12,7 +12,7 @@ import faulthandler
 import os
 import signal
 import sys
-import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +25,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from threadpoolctl import threadpool_limits
 
@@ -33,9 +32,6 @@ from taspl_core.graph.node_params import node_parameters
 from taspl_core.method.settings import as_type_of, flat_settings
 
 DRAIN_SECONDS = 0.3
-SPIN_SLICE_S = 0.1
-"""How long the executor runs callbacks between checks of `done` (a stop request ends a slice
-at once)."""
 TEARDOWN_S = 5.0
 """rclpy's teardown after the node's close() may take this long. Past it, the threads' stacks
 go to stderr and the process exits 1 (faulthandler's watchdog needs no GIL): rclpy 7.1.6's
@@ -145,26 +141,6 @@ def help_or_init(
     return None
 
 
-def _finish(slice_done: Future) -> None:
-    if not slice_done.done():
-        slice_done.set_result(None)
-
-
-def spin_for(executor: Any, seconds: float, slice_done: Future | None = None) -> None:
-    """Run the executor's callbacks in its C++ loop for `seconds`, or until `slice_done`
-    completes (`spin_once` returns to Python after each callback: 41 us of CPU a pose taken
-    against 34, docs/benchmarks.md). A timer thread ends the slice: the executor checks its
-    own timeout only when no event waits, so a node that cannot keep up would never return."""
-    slice_done = Future() if slice_done is None else slice_done
-    timer = threading.Timer(seconds, _finish, (slice_done,))
-    timer.daemon = True
-    timer.start()
-    try:
-        executor.spin_until_future_complete(slice_done, timeout_sec=seconds)
-    finally:
-        timer.cancel()
-
-
 def spin_node(
     make_node: Callable[[], Node],
     name: str,
@@ -181,13 +157,10 @@ def spin_node(
     if (early := help_or_init(name, doc, argv, settings, SignalHandlerOptions.NO)) is not None:
         return early
     stop = False
-    slice_done = Future()
 
     def request_stop(signum: int, frame: object) -> None:
         nonlocal stop
-        if not stop:  # a second signal must not wait on the future's lock the first holds
-            stop = True
-            _finish(slice_done)  # ends the slice now, however busy the node is
+        stop = True
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
@@ -206,10 +179,10 @@ def spin_node(
             return 1
         executor.add_node(node)
         while not stop and rclpy.ok() and not done(node):
-            slice_done = Future()
-            spin_for(executor, SPIN_SLICE_S, slice_done)
-        if rclpy.ok():
-            spin_for(executor, DRAIN_SECONDS)
+            executor.spin_once(timeout_sec=0.1)
+        deadline = time.monotonic() + DRAIN_SECONDS
+        while time.monotonic() < deadline and rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
     except ExternalShutdownException:
         pass
     finally:
