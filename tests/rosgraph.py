@@ -27,6 +27,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+REPLY_RETRY_S = 3.0
+"""A service call's wait for its reply before it asks again (RosGraph.call)."""
 TRUST_ANY = ("-p", "trusted_publishers:=['*']")
 """For a sim or cartesian_controller that a test drives itself: obey any publisher."""
 
@@ -180,12 +182,24 @@ class RosGraph:
         raise TimeoutError(f"no {what} within {timeout}s\n{logs}")
 
     def call(self, srv_type: type, name: str, request: Any, timeout: float = 20.0) -> Any:
-        """Call service `name` from the probe node; its response."""
+        """Call service `name` from the probe node; its response. Asked again after
+        REPLY_RETRY_S without a reply, as the learner asks for its resets: a server that has
+        not yet matched a new client's reply reader drops the reply after 100 ms (rmw_fastrtps
+        "failed to send response (timeout)"), which a loaded machine sees. The services the
+        tests call do the same when asked twice."""
         client = self.node.create_client(srv_type, name)
         assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
-        future = client.call_async(request)
-        self.wait_until(future.done, timeout, f"reply of {name}")
-        return future.result()
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            wait = min(REPLY_RETRY_S, deadline - time.monotonic())
+            try:
+                self.wait_until(future.done, wait, f"reply of {name}")
+                return future.result()
+            except TimeoutError:
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise
 
     def shutdown(self) -> None:
         for proc in reversed(self.processes):

@@ -55,11 +55,16 @@ def write_teaching_bag(
     store=None,
     killed=False,
     box: StepBox | None = None,
+    late_clock: bool = False,
 ) -> int:
     """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections.
+    Each episode is `steps` states the learner stepped from, then the state it ended at, with
+    no step and the status between episodes (the next episode's number, episode_step 0).
     `killed`: flushed after each episode and never closed, as a recorder killed mid-run.
     `box`: continuous steps, the push a - 1 for box action a in [-1, 1]; a discrete step's
-    push is its index - 1, its delta (index - 1) x 2 cm along x, as `box` would have it."""
+    push is its index - 1, its delta (index - 1) x 2 cm along x, as `box` would have it.
+    `late_clock`: the status between episodes stamped like the state before the last, as a
+    learner stamping it with a clock that had not yet caught up would."""
     store = store or project_typestore()
     types = store.types
 
@@ -83,41 +88,31 @@ def write_teaching_bag(
         if topic not in skip:
             bag.write(topic, tick * 50_000_000, store.serialize_cdr(msg, TYPES[topic]))
 
+    def header_of(tick: int):
+        stamp = t["builtin_interfaces/msg/Time"](sec=tick // 20, nanosec=(tick % 20) * 50_000_000)
+        return t["std_msgs/msg/Header"](stamp=stamp, frame_id="")
+
+    def write_state(header, s: np.ndarray) -> None:
+        state = t["taspl_msgs/msg/TaskState"](
+            header=header, s=s, names=["x", "v"], observed=np.array([0, 1], np.uint8),
+            units=["m", "m/s"],
+        )  # fmt: skip
+        write("/taspl/state", state)
+
+    def write_status(header, episode: int, episode_step: int) -> None:
+        status = t["taspl_msgs/msg/LearnerStatus"](
+            header=header, mode="teach", episode=episode, step=tick, episode_return=0.0,
+            feedback_rate=0.0, recent_feedback_rate=0.0, fdm_loss=0.0, policy_loss=0.0,
+            rejected=0, episode_step=episode_step, episode_corrections=0, paused=False,
+        )  # fmt: skip
+        write("/taspl/status", status)
+
     for episode in range(episodes):
         s = rng.uniform(-0.5, 0.5, 2)
-        for _ in range(steps):
-            stamp = t["builtin_interfaces/msg/Time"](
-                sec=tick // 20, nanosec=(tick % 20) * 50_000_000
-            )
-            header = t["std_msgs/msg/Header"](stamp=stamp, frame_id="")
-            write(
-                "/taspl/state",
-                t["taspl_msgs/msg/TaskState"](
-                    header=header,
-                    s=s,
-                    names=["x", "v"],
-                    observed=np.array([0, 1], np.uint8),
-                    units=["m", "m/s"],
-                ),
-            )
-            write(
-                "/taspl/status",
-                t["taspl_msgs/msg/LearnerStatus"](
-                    header=header,
-                    mode="teach",
-                    episode=episode,
-                    step=tick,
-                    episode_return=0.0,
-                    feedback_rate=0.0,
-                    recent_feedback_rate=0.0,
-                    fdm_loss=0.0,
-                    policy_loss=0.0,
-                    rejected=0,
-                    episode_step=tick,
-                    episode_corrections=0,
-                    paused=False,
-                ),
-            )
+        for n in range(steps):
+            header = header_of(tick)
+            write_state(header, s)
+            write_status(header, episode, n + 1)
             if box is None:
                 a, index = int(rng.integers(3)), None
                 delta = (0.02 * (a - 1), 0.0, 0.0)
@@ -135,6 +130,8 @@ def write_teaching_bag(
                 corrections += 1
             s = physics(s, a)
             tick += 1
+        write_state(header_of(tick), s)  # the episode ends here: no step
+        write_status(header_of(tick - 1 if late_clock else tick), episode + 1, 0)
         tick += 3  # the reset between episodes
         if killed:
             bag.flush()
@@ -157,15 +154,30 @@ def test_extract_pairs_and_triplets_respecting_episodes(tmp_path: Path) -> None:
     np.testing.assert_allclose(o_hat[:, 0], o[:, 0])  # h was 0 on x
     np.testing.assert_allclose(np.abs(o_hat[:, 1] - o[:, 1]), SPEC.e_o[1])
     s, a, s2 = data.triplets
-    assert len(s) == 4 * 99  # the last state of each episode has no successor in it
-    for i in range(0, len(s), 37):
+    assert len(s) == 4 * 100  # every step, its successor the episode's last state for the last
+    for i in [*range(0, len(s), 37), 99, 100]:
         np.testing.assert_allclose(s2[i], physics(s[i], a[i]))
+
+
+def test_e_does_not_depend_on_when_the_status_between_episodes_was_stamped(
+    tmp_path: Path,
+) -> None:
+    """A learner once stamped it with its clock, a tick early or not as DDS delivered /clock:
+    E lost the transitions it relabelled, and the retrained f differed run to run."""
+    write_teaching_bag(tmp_path / "on_time")
+    write_teaching_bag(tmp_path / "late", late_clock=True)
+    on_time, late = (
+        extract([tmp_path / b], new_agent(), project_typestore()) for b in ("on_time", "late")
+    )
+    assert len(late.triplets[0]) == 4 * 100
+    for x, y in zip(on_time.triplets, late.triplets, strict=True):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_a_bag_recorded_before_the_messages_grew_fields_still_retrains(tmp_path: Path) -> None:
     corrections = write_teaching_bag(tmp_path / "old", episodes=2, store=old_typestore())
     data = extract([tmp_path / "old"], new_agent(), project_typestore())
-    assert len(data.pairs[0]) == corrections and len(data.triplets[0]) == 2 * 99
+    assert len(data.pairs[0]) == corrections and len(data.triplets[0]) == 2 * 100
     (_, _, first), *_ = read_messages([tmp_path / "old"], ["/taspl/state"], project_typestore())
     assert first.names == ["x", "v"] and not hasattr(first, "units")  # read as recorded
 
@@ -184,7 +196,7 @@ def test_retrained_dynamics_predict_the_recorded_physics(tmp_path: Path) -> None
     agent = new_agent()
     data = extract([tmp_path / "bag"], agent, project_typestore())
     result = retrain(agent, data, "both", policy_updates=300, fdm_updates=1500, progress=False)
-    assert result["triplets"] == 10 * 99 and result["pairs"] > 0
+    assert result["triplets"] == 10 * 100 and result["pairs"] > 0
     s = np.array([0.1, 0.02])
     for action in range(3):
         np.testing.assert_allclose(agent.fdm.predict_all(s)[action], physics(s, action), atol=0.01)
@@ -205,7 +217,7 @@ def test_continuous_steps_retrain_a_continuous_f_and_are_refused_by_a_discrete_o
     agent = PilotingAgent.create(spec, (1.0, 0.5), (0.02, 0.05), AgentConfig(iidm="cem"), seed=0)
     data = extract([tmp_path / "bag"], agent, project_typestore(), toy_steps(box, True))
     s, a, s2 = data.triplets
-    assert a.shape == (10 * 99, 1) and len(np.unique(a)) == len(a) and not data.refused
+    assert a.shape == (10 * 100, 1) and len(np.unique(a)) == len(a) and not data.refused
     for i in range(0, len(s), 37):
         np.testing.assert_allclose(s2[i], physics(s[i], a[i, 0] + 1.0))
     retrain(agent, data, "dynamics", policy_updates=0, fdm_updates=1500, progress=False)
@@ -252,7 +264,7 @@ def test_a_continuous_f_retrains_from_discrete_steps_and_refuses_steps_off_its_a
     data = extract([tmp_path / "bag"], new_agent(), project_typestore(), toy_steps(along_y, False))
     assert "is not the task's" in data.refused and not len(data.triplets[0])
     data = extract([tmp_path / "bag"], new_agent(), project_typestore(), toy_steps(along_x, False))
-    assert not data.refused and len(data.triplets[0]) == 2 * 99
+    assert not data.refused and len(data.triplets[0]) == 2 * 100
 
 
 def test_a_bag_without_the_topics_is_refused_by_name(tmp_path: Path) -> None:

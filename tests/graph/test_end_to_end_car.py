@@ -77,6 +77,8 @@ def test_models_retrained_from_the_bag_alone_perform_as_online(
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert (out / "policy.pt").exists() and (out / "dynamics.pt").exists()
+    steps = {t.topic: t.count for t in bag_info(bag).topics}["/taspl/step"]
+    assert f"triplets {steps}," in result.stdout  # E as the learner's: each step, its successor
     episodes = run_phase(
         graph,
         out,

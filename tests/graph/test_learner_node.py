@@ -146,6 +146,8 @@ def test_pause_holds_a_lockstep_tick_and_end_episode_ends_it_now(graph, learner)
         corrections.publish(correction(32, [1, 0]))
         graph.wait_until(lambda: status[-1].episode == 1, 10, "episode 1")
         assert len(steps) == 2  # state 32 ended the episode: no step for it
+        # the status between episodes is stamped like the state the episode ended at
+        assert (status[-1].header.stamp.sec, status[-1].episode_step) == (32, 0)
     assert "episode 0 (teach): return" in learner.wait_for_log("episode 0 (teach)")
 
 

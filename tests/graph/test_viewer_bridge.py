@@ -115,12 +115,17 @@ def test_a_foxglove_client_decodes_the_live_graph_and_a_bad_one_stops_nothing(gr
     store = decoder_from_schemas(list(channels.values()))  # the schemas alone, no workspace
     published = {"/taspl/state": states, "/taspl/correction": corrections, "/taspl/step": steps}
     for topic, sent in published.items():
-        got = client.messages.get(topic, [])
-        assert len(got) >= 10, f"{topic}: {len(got)} messages"
         by_stamp = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in sent}
+        assert by_stamp, f"the test took nothing on {topic}"
         type_name = channels[topic]["schemaName"]
-        for _, cdr in got:
-            msg = store.deserialize_cdr(cdr, type_name)
+        decoded = [
+            store.deserialize_cdr(cdr, type_name) for _, cdr in client.messages.get(topic, [])
+        ]
+        # the test's own subscription may match a new publisher after the bridge's did, and
+        # miss its first messages: those before the first it took are not compared
+        got = [m for m in decoded if (m.header.stamp.sec, m.header.stamp.nanosec) >= min(by_stamp)]
+        assert len(got) >= 10, f"{topic}: {len(got)} of {len(decoded)} messages compared"
+        for msg in got:
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             assert stamp in by_stamp, (topic, msg, sorted(by_stamp)[:5])
             mine = by_stamp[stamp]

@@ -5,8 +5,12 @@ A teaching run's bag holds everything PILOTING learned from:
   applied (/taspl/correction_applied, stamped like the state it corrected)
   with the TaskState of that stamp;
 - E, triplets (s, a, s'): each StepCommand (stamped like its state), that
-  state, and the next state of the same episode (episodes are told apart by
-  the LearnerStatus the learner stamps like each state). For an f over the
+  state, and the next state, as the learner's own E has them: the episode's
+  last state is the next state of its last step, and a step's next state
+  that the learner acted on must be of the same episode (told apart by the
+  LearnerStatus the learner stamps like each state it acts on; the statuses
+  between episodes, from the end of one or a service, name no state and are
+  skipped, so E does not depend on when they were sent). For an f over the
   task's continuous steps a is the box action of the step's delta, so a bag of
   discrete steps serves it too; a bag of continuous steps cannot be indexed
   for a discrete f, and is refused.
@@ -90,7 +94,7 @@ def extract(
                     refused = refused or f"{bag}: {err}"
             elif topic == APPLIED:
                 applied[key] = np.asarray(msg.h, dtype=float)
-            else:
+            elif getattr(msg, "episode_step", 1) > 0:  # with a step (old bags: each status)
                 episode_of[key] = int(msg.episode)
         for key, h in applied.items():
             if key in states and h.shape == e_o.shape and h.any():
@@ -99,7 +103,9 @@ def extract(
                 o_hat_list.append(o + h * e_o)
         ordered = sorted(states)
         for key, nxt in itertools.pairwise(ordered):
-            if key in actions and key in episode_of and episode_of.get(nxt) == episode_of[key]:
+            if key not in actions or key not in episode_of:
+                continue
+            if nxt not in actions or episode_of.get(nxt) == episode_of[key]:
                 s_list.append(states[key])
                 a_list.append(actions[key])
                 s2_list.append(states[nxt])

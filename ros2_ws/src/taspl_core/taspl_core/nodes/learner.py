@@ -147,7 +147,7 @@ class Learner(Node):
         decision = self.session.tick(np.asarray(msg.s, dtype=float), h)
         if decision is None:
             self.views.prediction(msg.header, self.session.predicted)
-            return self.end_episode()
+            return self.end_episode(msg.header)
         if decision.corrected:
             self.applied_pub.publish(
                 Correction(header=msg.header, h=list(correction.h), source=correction.source)
@@ -162,10 +162,11 @@ class Learner(Node):
         self.agent.learn()
         self.publish_status(msg.header)
 
-    def end_episode(self) -> None:
+    def end_episode(self, header: Header) -> None:
+        """At the state `header` stamps: its status is stamped like it, as every tick's is."""
         self.get_logger().info(session.summary(self.session.end()))
         self.views.episode_path(self.session.last_path)
-        self.publish_status(None)
+        self.publish_status(header)
         if self.session.finished:
             self.get_logger().info(f"{self.cfg.max_episodes} episodes done; stopping")
             raise SystemExit(0)
