@@ -103,11 +103,20 @@ def test_bad_input_in_a_live_graph(graph, tmp_path) -> None:
             sent_while_stale = len(commands) - before
         finally:
             os.kill(tracker, signal.SIGCONT)
-        graph.wait_until(
-            lambda: _diag(diagnostics, "cartesian_controller").get("holding") == "false",
-            20,
-            "the controller tracking again",
-        )
+        resumed = len(status), len(commands)
+        try:
+            graph.wait_until(
+                lambda: _diag(diagnostics, "cartesian_controller").get("holding") == "false",
+                20,
+                "the controller tracking again",
+            )
+        except TimeoutError as exc:  # where the chain tracker -> learner -> controller broke
+            raise TimeoutError(
+                f"since SIGCONT: {len(status) - resumed[0]} learner statuses, "
+                f"{len(commands) - resumed[1]} joint commands; controller "
+                f"{_diag(diagnostics, 'cartesian_controller')}; tracker "
+                f"{_diag(diagnostics, 'tracker')}\n{exc}"
+            ) from None
 
     assert sent_while_stale <= 1, "the controller kept commanding from a stale stream"
     assert bringup.alive(), bringup.log()[-4000:]

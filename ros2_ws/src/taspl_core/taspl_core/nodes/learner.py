@@ -71,9 +71,8 @@ class Learner(Node):
             Correction, "/taspl/correction", self._on_correction, qos.RELIABLE
         )
         self.step_pub = self.create_publisher(StepCommand, "/taspl/step", qos.RELIABLE)
-        self.applied_pub = self.create_publisher(
-            Correction, "/taspl/correction_applied", qos.RELIABLE
-        )
+        applied = "/taspl/correction_applied"
+        self.applied_pub = self.create_publisher(Correction, applied, qos.RELIABLE)
         self.status_pub = self.create_publisher(LearnerStatus, "/taspl/status", qos.RELIABLE)
         self.views = LearnerViews(self, self.task)
         self._recorded = (*self.views.per_tick, self.status_pub, self.applied_pub)
@@ -163,7 +162,7 @@ class Learner(Node):
         self.publish_status(msg.header)
 
     def end_episode(self, header: Header) -> None:
-        """At the state `header` stamps: its status is stamped like it, as every tick's is."""
+        """At the state `header` stamps: the status is stamped like it, as each tick's is."""
         self.get_logger().info(session.summary(self.session.end()))
         self.views.episode_path(self.session.last_path)
         self.publish_status(header)
