@@ -185,8 +185,9 @@ class RosGraph:
         """Call service `name` from the probe node; its response. Asked again after
         REPLY_RETRY_S without a reply, as the learner asks for its resets: a server that has
         not yet matched a new client's reply reader drops the reply after 100 ms (rmw_fastrtps
-        "failed to send response (timeout)"), which a loaded machine sees. The services the
-        tests call do the same when asked twice."""
+        "failed to send response (timeout)"), which a loaded machine sees. A request that was
+        carried out all the same is then answered as a second one (pause: "already paused"),
+        which the test sees as a failure, never as a pass it did not earn."""
         client = self.node.create_client(srv_type, name)
         assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
         deadline = time.monotonic() + timeout

@@ -56,6 +56,8 @@ def write_teaching_bag(
     killed=False,
     box: StepBox | None = None,
     late_clock: bool = False,
+    late_service: bool = False,
+    drop_end_state: bool = False,
 ) -> int:
     """A bag as a teaching run leaves it: the toy cart, random pushes, a teacher's corrections.
     Each episode is `steps` states the learner stepped from, then the state it ended at, with
@@ -64,7 +66,11 @@ def write_teaching_bag(
     `box`: continuous steps, the push a - 1 for box action a in [-1, 1]; a discrete step's
     push is its index - 1, its delta (index - 1) x 2 cm along x, as `box` would have it.
     `late_clock`: the status between episodes stamped like the state before the last, as a
-    learner stamping it with a clock that had not yet caught up would."""
+    learner stamping it with a clock that had not yet caught up would. `late_service`: after
+    each episode a service's status (the next episode's, at its first step) stamped like
+    the last step's state by a lagging clock. `drop_end_state`: the state each episode
+    ended at is not in the bag, as a real-time recorder may miss it (best effort), and each
+    episode's first state has no step, as when a paused real-time learner drops it."""
     store = store or project_typestore()
     types = store.types
 
@@ -109,6 +115,9 @@ def write_teaching_bag(
 
     for episode in range(episodes):
         s = rng.uniform(-0.5, 0.5, 2)
+        if drop_end_state:  # and no step from the episode's first state (paused there)
+            write_state(header_of(tick), rng.uniform(-0.5, 0.5, 2))
+            tick += 1
         for n in range(steps):
             header = header_of(tick)
             write_state(header, s)
@@ -130,8 +139,11 @@ def write_teaching_bag(
                 corrections += 1
             s = physics(s, a)
             tick += 1
-        write_state(header_of(tick), s)  # the episode ends here: no step
+        if not drop_end_state:
+            write_state(header_of(tick), s)  # the episode ends here: no step
         write_status(header_of(tick - 1 if late_clock else tick), episode + 1, 0)
+        if late_service:
+            write_status(header_of(tick - 1), episode + 1, 1)
         tick += 3  # the reset between episodes
         if killed:
             bag.flush()
@@ -164,14 +176,28 @@ def test_e_does_not_depend_on_when_the_status_between_episodes_was_stamped(
 ) -> None:
     """A learner once stamped it with its clock, a tick early or not as DDS delivered /clock:
     E lost the transitions it relabelled, and the retrained f differed run to run."""
-    write_teaching_bag(tmp_path / "on_time")
-    write_teaching_bag(tmp_path / "late", late_clock=True)
-    on_time, late = (
-        extract([tmp_path / b], new_agent(), project_typestore()) for b in ("on_time", "late")
-    )
-    assert len(late.triplets[0]) == 4 * 100
-    for x, y in zip(on_time.triplets, late.triplets, strict=True):
-        np.testing.assert_array_equal(x, y)
+    bags = {
+        "on_time": {},
+        "late": {"late_clock": True},
+        "late_service": {"late_service": True},
+        "both": {"late_clock": True, "late_service": True},
+    }
+    for name, late in bags.items():
+        write_teaching_bag(tmp_path / name, **late)
+    on_time, *others = (extract([tmp_path / b], new_agent(), project_typestore()) for b in bags)
+    assert len(on_time.triplets[0]) == 4 * 100
+    for other in others:
+        for x, y in zip(on_time.triplets, other.triplets, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_a_step_is_never_paired_with_the_next_episodes_state(tmp_path: Path) -> None:
+    """Real time: the recorder missed the state an episode ended at, and the next episode's
+    first state has no step: the last step has no successor, not that state."""
+    write_teaching_bag(tmp_path / "bag", drop_end_state=True)
+    s, a, s2 = extract([tmp_path / "bag"], new_agent(), project_typestore()).triplets
+    assert len(s) == 4 * 99
+    np.testing.assert_allclose(s2, [physics(x, u) for x, u in zip(s, a, strict=True)])
 
 
 def test_a_bag_recorded_before_the_messages_grew_fields_still_retrains(tmp_path: Path) -> None:

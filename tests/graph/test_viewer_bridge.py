@@ -122,8 +122,18 @@ def test_a_foxglove_client_decodes_the_live_graph_and_a_bad_one_stops_nothing(gr
             store.deserialize_cdr(cdr, type_name) for _, cdr in client.messages.get(topic, [])
         ]
         # the test's own subscription may match a new publisher after the bridge's did, and
-        # miss its first messages: those before the first it took are not compared
-        got = [m for m in decoded if (m.header.stamp.sec, m.header.stamp.nanosec) >= min(by_stamp)]
+        # miss its first messages: the bridge's leading ones stamped before it took any are
+        # not compared (every later one is, whatever its stamp)
+        first = min(by_stamp)
+        start = next(
+            (
+                i
+                for i, m in enumerate(decoded)
+                if (m.header.stamp.sec, m.header.stamp.nanosec) >= first
+            ),
+            len(decoded),
+        )
+        got = decoded[start:]
         assert len(got) >= 10, f"{topic}: {len(got)} of {len(decoded)} messages compared"
         for msg in got:
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)

@@ -5,21 +5,24 @@ A teaching run's bag holds everything PILOTING learned from:
   applied (/taspl/correction_applied, stamped like the state it corrected)
   with the TaskState of that stamp;
 - E, triplets (s, a, s'): each StepCommand (stamped like its state), that
-  state, and the next state, as the learner's own E has them: the episode's
-  last state is the next state of its last step, and a step's next state
-  that the learner acted on must be of the same episode (told apart by the
-  LearnerStatus the learner stamps like each state it acts on; the statuses
-  between episodes, from the end of one or a service, name no state and are
-  skipped, so E does not depend on when they were sent). For an f over the
-  task's continuous steps a is the box action of the step's delta, so a bag of
-  discrete steps serves it too; a bag of continuous steps cannot be indexed
-  for a discrete f, and is refused.
+  state, and the next state of the same episode. Episodes are told apart by
+  the LearnerStatus the learner sends with each step, stamped like its state
+  (the first status of a stamp counts: one a service sent later, stamped by a
+  lagging clock, does not relabel it). A next state without a step of its own
+  is the state the episode ended at where the status between episodes says so
+  (stamped like that state; by learners before that, by the clock, so like it
+  or like the last step's). A lockstep bag so gives every step, whenever its
+  messages arrived; a bag from before LearnerStatus had `episode_step` pairs
+  a step with any next state that has no step.
+  For an f over the task's continuous steps a is the box action of the step's
+  delta, so a bag of discrete steps serves it too; a bag of continuous steps
+  cannot be indexed for a discrete f, and is refused.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -79,6 +82,8 @@ def extract(
     for bag in bags:
         states: dict[tuple[int, int], np.ndarray] = {}
         episode_of: dict[tuple[int, int], int] = {}
+        ended: dict[tuple[int, int], int] = {}  # the episode that ended at or after a stamp
+        legacy = False  # statuses without episode_step, which cannot tell these apart
         actions: dict[tuple[int, int], int | np.ndarray] = {}
         applied: dict[tuple[int, int], np.ndarray] = {}
         for topic, _, msg in read_messages([bag], [STATE, STEP, APPLIED, STATUS], typestore):
@@ -94,21 +99,20 @@ def extract(
                     refused = refused or f"{bag}: {err}"
             elif topic == APPLIED:
                 applied[key] = np.asarray(msg.h, dtype=float)
-            elif getattr(msg, "episode_step", 1) > 0:  # with a step (old bags: each status)
-                episode_of[key] = int(msg.episode)
+            elif not hasattr(msg, "episode_step") or msg.episode_step > 0:
+                legacy = legacy or not hasattr(msg, "episode_step")
+                episode_of.setdefault(key, int(msg.episode))
+            else:  # between episodes: its number is already the next one's
+                ended[key] = int(msg.episode) - 1
         for key, h in applied.items():
             if key in states and h.shape == e_o.shape and h.any():
                 o = states[key][observed]
                 o_list.append(o)
                 o_hat_list.append(o + h * e_o)
-        ordered = sorted(states)
-        for key, nxt in itertools.pairwise(ordered):
-            if key not in actions or key not in episode_of:
-                continue
-            if nxt not in actions or episode_of.get(nxt) == episode_of[key]:
-                s_list.append(states[key])
-                a_list.append(actions[key])
-                s2_list.append(states[nxt])
+        for key, nxt in _transitions(sorted(states), actions, episode_of, ended, legacy):
+            s_list.append(states[key])
+            a_list.append(actions[key])
+            s2_list.append(states[nxt])
     if refused:
         s_list, a_list, s2_list = [], [], []
     return BagData(
@@ -120,6 +124,26 @@ def extract(
         ),
         refused,
     )
+
+
+def _transitions(
+    ordered: list[tuple[int, int]],
+    actions: dict,
+    episode_of: dict[tuple[int, int], int],
+    ended: dict[tuple[int, int], int],
+    legacy: bool,
+) -> Iterator[tuple[tuple[int, int], tuple[int, int]]]:
+    """(stamp of s, stamp of s') of each step whose next state is of its episode."""
+    for key, nxt in itertools.pairwise(ordered):
+        episode = episode_of.get(key)
+        if key not in actions or episode is None:
+            continue
+        if nxt in actions:
+            same = episode_of.get(nxt) == episode
+        else:  # the episode's last state, if the status between episodes says so
+            same = legacy or episode in (ended.get(nxt), ended.get(key))
+        if same:
+            yield key, nxt
 
 
 def _action(msg, spec, step_action: Callable[[int, np.ndarray], int | np.ndarray] | None):

@@ -162,7 +162,7 @@ class Learner(Node):
         self.publish_status(msg.header)
 
     def end_episode(self, header: Header) -> None:
-        """At the state `header` stamps: the status is stamped like it, as each tick's is."""
+        """The status stamped like the state it ended at, not by a lagging clock: bags pair so."""
         self.get_logger().info(session.summary(self.session.end()))
         self.views.episode_path(self.session.last_path)
         self.publish_status(header)
@@ -177,7 +177,7 @@ class Learner(Node):
         number = self.session.number
         self.starter.start(number, self.cfg.seed * 100_003 + number)
 
-    def publish_status(self, header) -> None:
+    def publish_status(self, header: Header | None) -> None:
         status = LearnerStatus(**self.session.status(self.rejected))
         status.header = header or Header(stamp=self.get_clock().now().to_msg())
         self.status_pub.publish(status)
