@@ -31,3 +31,7 @@ learner:
     # against 0.136-0.197 m, 10 seeds, benchmarks.md "Reuse with the long string"), and
     # a false alarm then costs online updates, not f ("Noticing changed dynamics").
     reset_dynamics_on_relearn: false
+    # Once f relearns, the string is aimed at least as far as the tool has been seen from
+    # the puck, and 1.5 cm further while f relearns: a string lengthened unannounced is
+    # found by pulling until it is taut again (benchmarks.md, "Noticing changed dynamics").
+    taut_from_data: true

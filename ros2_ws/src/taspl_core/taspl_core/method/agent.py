@@ -165,6 +165,13 @@ class PilotingAgent:
             acting, evaluating = rng.integers(2**63, size=2)
             self._search_rng = np.random.default_rng(acting)
             self._evaluation = CemSearch(np.random.default_rng(evaluating))
+        self._taut_seen: np.ndarray | None = None
+        """The largest value of each spec.taut_dims held over two states (cfg.taut_from_data):
+        one outlier of the tracker's does not set it."""
+        self._taut_last: np.ndarray | None = None
+        self._taut_on = self.after_explore == "relearn_dynamics"
+        """Whether the IIDM aims at _taut_seen: from f's first relearning on, so that what
+        was taught and executed before any change is as without the setting."""
         self.iidm = self._new_iidm()
         self.steps = self.explored = self.taught = 0
         self.corrections = self.ignored_corrections = 0
@@ -206,7 +213,29 @@ class PilotingAgent:
         return cls(spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
 
     def _new_iidm(self) -> IIDM:
-        return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
+        iidm = iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
+        iidm.taut = self._taut_floor()
+        return iidm
+
+    def _taut_floor(self) -> np.ndarray | None:
+        """The IIDM's floor for the taut dims once f has relearned: the largest seen, probed
+        past while f relearns (a string longer than any pull seen hangs slack until the tool
+        goes further)."""
+        if self._taut_seen is None or not self._taut_on:
+            return None
+        probe = self.cfg.taut_probe if self.mode == "relearn_dynamics" else 0.0
+        return self._taut_seen + probe
+
+    def _see_taut(self, s: np.ndarray) -> None:
+        if not (self.cfg.taut_from_data and self.spec.taut_dims):
+            return
+        value, last = s[list(self.spec.taut_dims)], self._taut_last
+        self._taut_last = value
+        if last is None or not np.all(np.isfinite(value)):
+            return
+        held, seen = np.minimum(value, last), self._taut_seen
+        self._taut_seen = held if seen is None else np.maximum(seen, held)
+        self.iidm.taut = self._taut_floor()
 
     def _uncertainty(self) -> float:
         return uncertainty_weight(self.cfg, self.mode)
@@ -253,7 +282,9 @@ class PilotingAgent:
     def _switch(self, mode: str) -> None:
         self.learn()
         self.mode = check_mode(mode)
+        self._taut_on = self._taut_on or mode == "relearn_dynamics"
         self.iidm.uncertainty = self._uncertainty()
+        self.iidm.taut = self._taut_floor()
         if mode != "explore":
             self.after_explore = mode
         if mode == "execute" and self.detector is not None:
@@ -323,6 +354,7 @@ class PilotingAgent:
         if self._prev is None:
             return
         s_next = np.asarray(s_next, dtype=np.float64)
+        self._see_taut(s_next)
         s, a = self._prev
         x = self._log_error(s, s_next) if self._watching() else None
         self._prev = None

@@ -116,6 +116,9 @@ class IIDM:
                 "need a null-space prior n(s)"
             )
         self._target = np.zeros(spec.state_dim)
+        self.taut_dims = np.asarray(spec.taut_dims, dtype=int)
+        self.taut: np.ndarray | None = None
+        """Floors for the targets of spec.taut_dims (the agent's, from what it has seen)."""
 
     def target(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
         """[o_des, n(s)] laid out in state order."""
@@ -131,6 +134,8 @@ class IIDM:
                     f"({self.unobserved.size},) for {names}"
                 )
             t[self.unobserved] = u
+            if self.taut is not None:
+                t[self.taut_dims] = np.maximum(t[self.taut_dims], self.taut)
         return t
 
     def predict(self, s: np.ndarray) -> np.ndarray:

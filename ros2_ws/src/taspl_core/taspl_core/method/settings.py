@@ -87,6 +87,15 @@ class AgentConfig:
         "relearn_dynamics (asked for or detected) starts f afresh, from N_e random steps as "
         "bench's reuse does: an f of the old world misleads the IIDM (the car's push)",
     )
+    taut_from_data: bool = setting(
+        False,
+        "once f relearns, the IIDM aims the task's taut dims (the puck's string) at least as "
+        "far as the largest value seen, taut_probe past it while f relearns: a longer string "
+        "is found unannounced",
+    )
+    taut_probe: float = setting(
+        0.015, "how far past the largest seen a taut dim aims while f relearns (m: one long step)"
+    )
     detect_dynamics_change: bool = setting(
         True,
         "in execute, watch f's one-step error and relearn f unasked when it rises, pi_o kept "

@@ -49,6 +49,10 @@ class TaskSpec:
     the task has none to give (the Gymnasium tasks)."""
     action_dim: int = 0
     """Values of a continuous action, each in [-1, 1]; 0 for a discrete action set."""
+    taut_dims: tuple[int, ...] = ()
+    """Unobserved dims that a physical bound caps, n(s) aiming at the bound (the puck's d at
+    its string's reach): with AgentConfig.taut_from_data the agent aims at least as far as
+    the largest value it has seen, so a string lengthened unannounced is found."""
 
     def __post_init__(self) -> None:
         n = len(self.state_names)
@@ -70,6 +74,8 @@ class TaskSpec:
                 f"{self.name}: give num_actions >= 1 (discrete) or action_dim >= 1 (continuous), "
                 f"not {self.num_actions} and {self.action_dim}"
             )
+        if not set(self.taut_dims) <= set(self.unobserved):
+            raise ValueError(f"{self.name}: taut_dims {self.taut_dims} must be unobserved dims")
         if self.action_values and len(self.action_values) != self.num_actions:
             raise ValueError(f"{self.name}: action_values must list all {self.num_actions} actions")
         if self.state_units and len(self.state_units) != n:

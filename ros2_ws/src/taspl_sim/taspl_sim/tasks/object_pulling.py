@@ -157,6 +157,7 @@ class ObjectPullingTask(RobotTask):
             action_values=tuple(tuple(float(v) for v in a) for a in ACTIONS),
             angular=(3,),
             steer_prior=lambda s, o_des: self.steer(s, o_des),
+            taut_dims=(2,),  # d: the string cannot be longer than it is
         )
 
     @property
