@@ -292,7 +292,7 @@ def test_a_corrected_tick_runs_the_iidm_once() -> None:
     agent = new_agent()
     calls = []
     iidm = agent.iidm
-    agent.iidm = lambda s, o: calls.append(o) or iidm(s, o)
+    agent.iidm = lambda s, o, **options: calls.append(o) or iidm(s, o, **options)
     agent.act(np.array([0.2, 0.0]), np.array([1, 0]))
     assert len(calls) == 1
 

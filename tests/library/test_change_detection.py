@@ -17,16 +17,27 @@ from tests.quick_models import CAR, quick_car_agent
 
 def detector(**changes) -> ChangeDetector:
     cfg = dataclasses.replace(AgentConfig(), **changes)
-    return ChangeDetector(cfg.change_warmup, cfg.change_drift, cfg.change_threshold)
+    return ChangeDetector(
+        cfg.change_warmup,
+        cfg.change_drift,
+        cfg.change_threshold,
+        cfg.change_clip,
+        cfg.change_per_dim,
+    )
+
+
+def residual_of(x: float) -> np.ndarray:
+    """A one-dim residual whose log squared error is x."""
+    return np.array([np.exp(x / 2)])
 
 
 def test_white_noise_never_alarms_and_a_rise_of_three_sds_is_found_in_ten_ticks() -> None:
     rng = np.random.default_rng(0)
     d = detector()
     noise = rng.normal(-5.0, 0.7, 200_000)
-    assert not any(d.update(x) for x in noise)
+    assert not any(d.update(residual_of(x)) for x in noise)
     assert d.median == pytest.approx(-5.0, abs=0.15) and d.sd == pytest.approx(0.7, rel=0.2)
-    risen = [d.update(x) for x in rng.normal(-5.0 + 3 * 0.7, 0.7, 40)]
+    risen = [d.update(residual_of(x)) for x in rng.normal(-5.0 + 3 * 0.7, 0.7, 40)]
     assert 5 <= risen.index(True) + 1 <= 14
 
 
@@ -36,9 +47,41 @@ def test_the_baseline_is_robust_to_odd_ticks_in_the_warmup() -> None:
     warm[::20] = 50.0  # a lost marker every 20 ticks
     d = detector()
     for x in warm:
-        d.update(x)
+        d.update(residual_of(x))
     assert abs(d.median) < 0.3 and d.sd < 1.5
-    assert not any(d.update(x) for x in rng.normal(0.0, 1.0, 10_000))
+    assert not any(d.update(residual_of(x)) for x in rng.normal(0.0, 1.0, 10_000))
+
+
+@pytest.mark.parametrize(("clip", "ticks"), [(3.0, 9), (4.0, 6)])
+def test_wild_ticks_count_up_to_the_clip_and_one_alone_is_no_change(
+    clip: float, ticks: int
+) -> None:
+    """A tick adds at most clip - drift sds of evidence: threshold 20, drift 0.5 takes 9 wild
+    ticks at clip 3 and 6 at clip 4; one wild tick among nominal ones never alarms."""
+    rng = np.random.default_rng(2)
+    d = detector(change_clip=clip)
+    for x in rng.normal(-5.0, 0.7, 200):
+        d.update(residual_of(x))
+    assert not any(d.update(residual_of(x)) for x in np.where(np.arange(2000) % 50, -5.0, 100.0))
+    d.statistic = 0.0
+    wild = [d.update(residual_of(100.0)) for _ in range(12)]
+    assert wild.index(True) + 1 == ticks
+
+
+def test_per_dim_finds_a_rise_on_a_dim_f_predicts_closely() -> None:
+    """The car's moved pivot in small: dim 0 errs loosely (0.15 steps), dim 1 closely (0.02);
+    dim 1's error grows eightfold. In steps the mean square hardly moves; per dim it does."""
+    rng = np.random.default_rng(3)
+    sizes = np.array([0.15, 0.02])
+    found = {}
+    for per_dim in (False, True):
+        d = detector(change_per_dim=per_dim)
+        for r in rng.normal(0.0, 1.0, (200, 2)) * sizes:
+            d.update(r)
+        assert not any(d.update(r) for r in rng.normal(0.0, 1.0, (5000, 2)) * sizes)
+        risen = [d.update(r) for r in rng.normal(0.0, 1.0, (200, 2)) * sizes * [1.0, 8.0]]
+        found[per_dim] = risen.index(True) + 1 if any(risen) else None
+    assert found[True] <= 15 and found[False] is None
 
 
 def test_bad_detector_settings_are_one_line() -> None:
@@ -46,6 +89,8 @@ def test_bad_detector_settings_are_one_line() -> None:
         detector(change_warmup=3)
     with pytest.raises(ValueError, match="change_threshold > 0"):
         detector(change_threshold=0.0)
+    with pytest.raises(ValueError, match="change_clip must exceed change_drift"):
+        detector(change_clip=0.5)
     with pytest.raises(ValueError, match="settle_window is at least 1"):
         Settling(0, 0.05)
 
@@ -73,7 +118,7 @@ def car() -> PilotingAgent:
 @pytest.mark.learning
 def test_the_car_switched_to_push_mid_episode_is_detected_and_f_relearned(car) -> None:
     """The learner's agent executes the nominal car for 3 minutes without an alarm; the
-    strut replaces the thread mid-episode, nobody tells it: within the episode it
+    strut replaces the thread mid-episode, nobody tells it: within 10 s it
     relearns f afresh (pi_o kept: N_e random steps, then f online) and, once f's error
     settles, executes again."""
     stream = Stream.executing(CAR, car.policy, car.fdm, seed=3)
@@ -84,10 +129,10 @@ def test_the_car_switched_to_push_mid_episode_is_detected_and_f_relearned(car) -
     switch = stream.ticks
     stream.s = stream.env.unwrapped.switch_variant("push")
     run_until_detected(stream, 60.0)
-    # Within the episode: here the old f drives the car onto its end stop and then holds
-    # the tool still, f rightly predicting that nothing moves, so the evidence comes only
-    # with the next episode's start (the 10 s of issue 16 are not met at this seed).
-    assert agent.changes_detected == 1 and stream.detections[0] - switch <= 60.0 / stream.dt
+    # Within 10 s (issue 16): the first few ticks after the switch err wildly, and the car's
+    # z cap (change_clip 6) lets them count before the old f drives the car onto its end
+    # stop and holds the tool still there, where f rightly predicts that nothing moves.
+    assert agent.changes_detected == 1 and stream.detections[0] - switch <= 10.0 / stream.dt
     assert agent.mode == "explore"
     assert "the dynamics changed" in agent.notice
     stream.run_for(cfg.explore_steps * stream.dt)

@@ -68,7 +68,7 @@ def test_cem_starts_from_its_last_decision_and_repeats_for_a_seed() -> None:
     again = cem(seed=3, cem_iterations=1)
     assert np.array_equal(again(np.array([0.0]), np.array([0.05])), first)
     elsewhere = CemSearch(np.random.default_rng(3))  # a stream of its own (evaluation)
-    assert np.array_equal(iidm(np.array([0.0]), np.array([0.05]), None, elsewhere), first)
+    assert np.array_equal(iidm(np.array([0.0]), np.array([0.05]), search=elsewhere), first)
     assert np.array_equal(iidm.search.warm, second)  # the acting stream's start is kept
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from taspl_core.graph.learner_setup import learner_agent
+from taspl_core.method.task_spec import TaskSpec
 
 S = np.array([0.55, 0.0, 0.20, 0.0])  # the puck, the tool 0.20 m from it
 O_DES = S[:2] + np.array([0.02, 0.0])
@@ -26,8 +27,10 @@ def _see(agent, *distances: float) -> None:
         agent.observe(np.array([*S[:2], d, 0.0]))
 
 
-def _aim(agent) -> float:
-    return float(agent.iidm.target(S, O_DES)[2])
+def _aim(agent, mode: str | None = None) -> float:
+    """Where the IIDM aims d in `mode` (default: the agent's)."""
+    floor = agent.taut_floor(mode or agent.mode)
+    return float(agent.iidm.target(S, O_DES, floor)[2])
 
 
 @pytest.mark.parametrize("on", [True, False])
@@ -60,3 +63,47 @@ def test_a_detected_change_turns_it_on_and_an_agent_made_to_relearn_has_it_on() 
     reuse, _ = learner_agent("object_pulling", overrides=overrides, mode="relearn_dynamics")
     _see(reuse, 0.40, 0.40)
     assert _aim(reuse) == pytest.approx(0.40 + reuse.cfg.taut_probe)
+
+
+def test_a_lost_track_holds_nothing_and_never_poisons_the_floor() -> None:
+    agent, task = _agent(True)
+    _see(agent, 0.40, float("nan"), 0.45)  # no two finite states in a row
+    agent.set_mode("relearn_dynamics")
+    assert _aim(agent) == pytest.approx(task.geometry.reach)
+    _see(agent, 0.45)  # 0.45 held over two states now
+    assert _aim(agent) == pytest.approx(0.45 + agent.cfg.taut_probe)
+
+
+def test_the_last_state_of_an_episode_is_not_held_with_the_next_ones() -> None:
+    agent, task = _agent(True)
+    agent.set_mode("relearn_dynamics")
+    _see(agent, 0.40)
+    agent.end_episode()
+    _see(agent, 0.40)  # a reset: one state of a new episode holds nothing yet
+    assert _aim(agent) == pytest.approx(task.geometry.reach)
+    _see(agent, 0.40)
+    assert _aim(agent) == pytest.approx(0.40 + agent.cfg.taut_probe)
+
+
+def test_evaluation_aims_without_the_probe() -> None:
+    """decide() chooses as execute would: the floor, not the floor and the probe."""
+    agent, _ = _agent(True)
+    agent.set_mode("relearn_dynamics")
+    _see(agent, 0.40, 0.40)
+    floors = []
+    chooser = agent.iidm
+    agent.iidm = lambda s, o_des, weight=None, floor=None: (
+        floors.append(floor) or chooser(s, o_des, weight, floor)
+    )
+    agent.decide(S)
+    agent.act(S)
+    assert [float(f[0]) for f in floors] == pytest.approx([0.40, 0.40 + agent.cfg.taut_probe])
+
+
+def test_bad_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="taut_probe"):
+        learner_agent("object_pulling", overrides={"taut_probe": -0.01}, mode="execute")
+    _, task = _agent(True)
+    spec = task.spec
+    with pytest.raises(ValueError, match="not angles"):
+        TaskSpec(**{**vars(spec), "taut_dims": spec.angular})

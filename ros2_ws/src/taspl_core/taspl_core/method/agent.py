@@ -31,6 +31,7 @@ settled; `notice` says so, for a person.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ import torch
 
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
-from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error, residual
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
@@ -161,6 +162,8 @@ class PilotingAgent:
         # IIDM draws nothing, so its runs stay as they were.
         self._search_rng: np.random.Generator | None = None
         self._evaluation: CemSearch | None = None
+        if not (math.isfinite(cfg.taut_probe) and cfg.taut_probe >= 0):
+            raise ValueError(f"taut_probe is a distance of at least 0, not {cfg.taut_probe}")
         if cfg.continuous_actions:
             acting, evaluating = rng.integers(2**63, size=2)
             self._search_rng = np.random.default_rng(acting)
@@ -181,7 +184,13 @@ class PilotingAgent:
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
         self.detector = (
-            ChangeDetector(cfg.change_warmup, cfg.change_drift, cfg.change_threshold)
+            ChangeDetector(
+                cfg.change_warmup,
+                cfg.change_drift,
+                cfg.change_threshold,
+                cfg.change_clip,
+                cfg.change_per_dim,
+            )
             if cfg.detect_dynamics_change and dynamics.learns
             else None
         )
@@ -213,29 +222,29 @@ class PilotingAgent:
         return cls(spec, policy, dynamics, cfg, np.random.default_rng(seed), mode)
 
     def _new_iidm(self) -> IIDM:
-        iidm = iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
-        iidm.taut = self._taut_floor()
-        return iidm
+        return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
 
-    def _taut_floor(self) -> np.ndarray | None:
-        """The IIDM's floor for the taut dims once f has relearned: the largest seen, probed
-        past while f relearns (a string longer than any pull seen hangs slack until the tool
-        goes further)."""
+    def taut_floor(self, mode: str) -> np.ndarray | None:
+        """The IIDM's floor for the taut dims in `mode` once f has relearned: the largest
+        seen, probed past while f relearns (a string longer than any pull seen hangs slack
+        until the tool goes further). It only rises: a string shortened after a longer one
+        was seen keeps aiming at the longer one's reach."""
         if self._taut_seen is None or not self._taut_on:
             return None
-        probe = self.cfg.taut_probe if self.mode == "relearn_dynamics" else 0.0
+        probe = self.cfg.taut_probe if mode == "relearn_dynamics" else 0.0
         return self._taut_seen + probe
 
     def _see_taut(self, s: np.ndarray) -> None:
         if not (self.cfg.taut_from_data and self.spec.taut_dims):
             return
         value, last = s[list(self.spec.taut_dims)], self._taut_last
-        self._taut_last = value
-        if last is None or not np.all(np.isfinite(value)):
+        if not np.all(np.isfinite(value)):  # a lost track holds nothing
+            self._taut_last = None
             return
-        held, seen = np.minimum(value, last), self._taut_seen
-        self._taut_seen = held if seen is None else np.maximum(seen, held)
-        self.iidm.taut = self._taut_floor()
+        self._taut_last = value
+        if last is not None:
+            held, seen = np.minimum(value, last), self._taut_seen
+            self._taut_seen = held if seen is None else np.maximum(seen, held)
 
     def _uncertainty(self) -> float:
         return uncertainty_weight(self.cfg, self.mode)
@@ -284,7 +293,6 @@ class PilotingAgent:
         self.mode = check_mode(mode)
         self._taut_on = self._taut_on or mode == "relearn_dynamics"
         self.iidm.uncertainty = self._uncertainty()
-        self.iidm.taut = self._taut_floor()
         if mode != "explore":
             self.after_explore = mode
         if mode == "execute" and self.detector is not None:
@@ -306,19 +314,19 @@ class PilotingAgent:
 
     def decide(self, s: np.ndarray) -> Action:
         """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
-        execute would choose it, without the bonus with which relearn_dynamics explores
-        (a CEM search: from the evaluation's own draws and warm start)."""
+        execute would choose it, without the bonus and the taut probe with which
+        relearn_dynamics explores (a CEM search: from the evaluation's own draws and warm start)."""
         o_des = self.policy.predict(s[self.observed])
-        weight = uncertainty_weight(self.cfg, "execute")
+        weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute")
         if self._evaluation is None:
-            return self.iidm(s, o_des, weight)
-        return self.iidm(s, o_des, weight, self._evaluation)
+            return self.iidm(s, o_des, weight, floor)
+        return self.iidm(s, o_des, weight, floor, search=self._evaluation)
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it
         corrects (TIPS-style oracles); pass it to act() with the correction."""
         o_des = self.policy.predict(np.asarray(s)[self.observed])
-        return Decision(self.iidm(s, o_des), o_des)
+        return Decision(self.iidm(s, o_des, floor=self.taut_floor(self.mode)), o_des)
 
     def act(
         self, s: np.ndarray, h: np.ndarray | None = None, proposal: Decision | None = None
@@ -332,7 +340,7 @@ class PilotingAgent:
             action, o_des = self.dynamics.random_action(s), o.copy()
         elif h is not None and np.any(h) and self.mode == "teach":
             o_des = o + np.asarray(h) * self.e_o
-            action = self.iidm(s, o_des)
+            action = self.iidm(s, o_des, floor=self.taut_floor(self.mode))
             self._owed_correction = (o, o_des.copy())
             self.corrections += 1
             corrected = True
@@ -356,7 +364,7 @@ class PilotingAgent:
         s_next = np.asarray(s_next, dtype=np.float64)
         self._see_taut(s_next)
         s, a = self._prev
-        x = self._log_error(s, s_next) if self._watching() else None
+        r = self._residual(s, s_next) if self._watching() else None
         self._prev = None
         mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
@@ -369,14 +377,14 @@ class PilotingAgent:
             self.mode == "teach" and self.cfg.online_fdm_in_teach
         ):
             self.dynamics.observe(s, a, s_next)
-        if x is not None:
-            self._watch(x, mode)
+        if r is not None:
+            self._watch(r, mode)
 
-    def _log_error(self, s: np.ndarray, s_next: np.ndarray) -> float:
-        """f's normalised error on the last action, taken at `s`, and the s' it led to,
-        before f learns from them."""
+    def _residual(self, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
+        """f's error per dim, in steps, on the last action, taken at `s`, and the s' it led
+        to, before f learns from them."""
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
-        return log_error(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
+        return residual(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
 
     def _watching(self) -> bool:
         """Whether f's error on this tick is used: by the detector in execute; by the
@@ -386,11 +394,12 @@ class PilotingAgent:
             return self.detector is not None
         return self.mode == "relearn_dynamics" and self.settling is not None
 
-    def _watch(self, x: float, mode: str) -> None:
-        """f's error `x` on a tick `_watching` chose, taken in `mode`."""
+    def _watch(self, r: np.ndarray, mode: str) -> None:
+        """f's residual `r` on a tick `_watching` chose, taken in `mode`."""
         if mode == "execute":
-            if self.detector.update(x):
-                baseline, evidence = self.detector.median, self.detector.statistic
+            if self.detector.update(r):
+                x, baseline = self.detector.x, self.detector.median
+                evidence = self.detector.statistic
                 self.changes_detected += 1
                 self.relearn()
                 self.settling = Settling(self.cfg.settle_window, self.cfg.settle_tolerance)
@@ -400,14 +409,14 @@ class PilotingAgent:
                     f"(CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
                     "relearning f, pi_o kept"
                 )
-        elif self.settling.update(x):
+        elif self.settling.update(log_error(r)):
             ticks = self.settling.ticks
             self.set_mode("execute")
             self.notice = f"f's error settled after {ticks} ticks of relearning; executing again"
 
     def end_episode(self) -> None:
-        """The next state is a reset, not the outcome of the last action."""
-        self._prev = None
+        """The next state is a reset, not the outcome of the last action (nor held with it)."""
+        self._prev = self._taut_last = None
 
     def learn(self) -> None:
         """The pi_o updates owed by the last act(): the immediate update on its

@@ -7,7 +7,8 @@ transition,
     x = log( mean_i ((s'_i - f(s, a)_i) / delta_scale_i)^2 )
 
 (delta_scale is the size of a step f was built for, so every dim counts alike;
-the log makes the error's spread about the same at every scale). The first
+the log makes the error's spread about the same at every scale; with `per_dim`
+each dim is in units of its own error's size over the warm-up instead). The first
 `warmup` ticks give f's baseline, the median and the MAD of x (robust to a few
 odd ticks). After them a one-sided CUSUM (Page 1954) adds up the standardised
 excess, g = max(0, g + min(z, clip) - drift) with z = (x - median) / sd; g
@@ -35,10 +36,19 @@ MIN_SD = 0.05
 """Floor of the baseline sd (in log error): a near-constant warm-up makes no hair trigger."""
 
 
-def log_error(s_next: np.ndarray, predicted: np.ndarray, delta_scale: np.ndarray) -> float:
-    """x: the log of f's mean squared error over the state dims, each in units of its step."""
-    d = (np.asarray(s_next, dtype=np.float64) - predicted) / delta_scale
-    return float(np.log(np.mean(d * d) + 1e-12))
+MIN_DIM_SCALE = 0.01
+"""Floor of a dim's own error size (in its steps) with per_dim: f's precision on a dim it
+predicts almost exactly (a puck at rest) is not a hair trigger."""
+
+
+def residual(s_next: np.ndarray, predicted: np.ndarray, delta_scale: np.ndarray) -> np.ndarray:
+    """f's error on each state dim, in units of that dim's step."""
+    return (np.asarray(s_next, dtype=np.float64) - predicted) / delta_scale
+
+
+def log_error(r: np.ndarray) -> float:
+    """x: the log of the mean squared residual over the state dims."""
+    return float(np.log(np.mean(r * r) + 1e-12))
 
 
 @dataclass
@@ -50,6 +60,10 @@ class ChangeDetector:
     threshold: float
     clip: float = 3.0
     """z is clipped here: one wild tick (a collision, a lost marker) is not a change."""
+    per_dim: bool = False
+    """Each dim's residual in units of its own size over the warm-up (the root of its median
+    square), not of its step: a dim f predicts closely (the car's beam angle) is not drowned
+    by one it predicts loosely (the car's position)."""
 
     def __post_init__(self) -> None:
         if self.warmup < 10:
@@ -58,12 +72,18 @@ class ChangeDetector:
             raise ValueError(
                 f"change_drift >= 0 and change_threshold > 0, not {self.drift}, {self.threshold}"
             )
+        if not self.clip > self.drift:
+            raise ValueError(
+                f"change_clip must exceed change_drift ({self.drift}), or no evidence adds up: "
+                f"not {self.clip}"
+            )
         self.restart()
 
     def restart(self) -> None:
         """Forget the baseline: the next `warmup` values set a new one (f changed)."""
-        self._warm: list[float] = []
-        self.median = self.sd = float("nan")
+        self._warm: list[np.ndarray] = []
+        self.scale: np.ndarray | None = None
+        self.median = self.sd = self.x = float("nan")
         self.statistic = 0.0
         self.ticks = 0
 
@@ -71,17 +91,26 @@ class ChangeDetector:
     def armed(self) -> bool:
         return len(self._warm) >= self.warmup
 
-    def update(self, x: float) -> bool:
-        """Add f's error of one tick; True when the change is detected (then restart())."""
+    def _arm(self, warm: np.ndarray) -> None:
+        """The baseline from the warm-up's residuals: each dim's size, then x's median and
+        MAD (robust to a few odd ticks)."""
+        size = np.sqrt(np.median(warm * warm, axis=0))
+        self.scale = np.maximum(size, MIN_DIM_SCALE) if self.per_dim else np.ones(warm.shape[1])
+        xs = np.array([log_error(r / self.scale) for r in warm])  # as update() takes x
+        self.median = float(np.median(xs))
+        self.sd = max(MAD_TO_SD * float(np.median(np.abs(xs - self.median))), MIN_SD)
+
+    def update(self, r: np.ndarray) -> bool:
+        """Add f's residual of one tick (`residual`); True when the change is detected (then
+        restart()). Its x is kept in `self.x`."""
         self.ticks += 1
+        r = np.atleast_1d(np.asarray(r, dtype=np.float64))
         if not self.armed:
-            self._warm.append(x)
+            self._warm.append(r)
             if self.armed:
-                warm = np.asarray(self._warm)
-                self.median = float(np.median(warm))
-                mad = float(np.median(np.abs(warm - self.median)))
-                self.sd = max(MAD_TO_SD * mad, MIN_SD)
+                self._arm(np.vstack(self._warm))
             return False
+        self.x = x = log_error(r / self.scale)
         z = min((x - self.median) / self.sd, self.clip)
         self.statistic = max(0.0, self.statistic + z - self.drift)
         return self.statistic > self.threshold

@@ -117,11 +117,12 @@ class IIDM:
             )
         self._target = np.zeros(spec.state_dim)
         self.taut_dims = np.asarray(spec.taut_dims, dtype=int)
-        self.taut: np.ndarray | None = None
-        """Floors for the targets of spec.taut_dims (the agent's, from what it has seen)."""
 
-    def target(self, s: np.ndarray, o_des: np.ndarray) -> np.ndarray:
-        """[o_des, n(s)] laid out in state order."""
+    def target(
+        self, s: np.ndarray, o_des: np.ndarray, floor: np.ndarray | None = None
+    ) -> np.ndarray:
+        """[o_des, n(s)] laid out in state order; `floor`: the least target of each of
+        spec.taut_dims (the agent's, from what it has seen)."""
         t = self._target
         t[self.observed] = o_des
         if self.unobserved.size:
@@ -134,8 +135,8 @@ class IIDM:
                     f"({self.unobserved.size},) for {names}"
                 )
             t[self.unobserved] = u
-            if self.taut is not None:
-                t[self.taut_dims] = np.maximum(t[self.taut_dims], self.taut)
+            if floor is not None:
+                t[self.taut_dims] = np.maximum(t[self.taut_dims], floor)
         return t
 
     def predict(self, s: np.ndarray) -> np.ndarray:
@@ -152,12 +153,16 @@ class IIDM:
         return pred
 
     def costs(
-        self, s: np.ndarray, o_des: np.ndarray, uncertainty: float | None = None
+        self,
+        s: np.ndarray,
+        o_des: np.ndarray,
+        uncertainty: float | None = None,
+        floor: np.ndarray | None = None,
     ) -> np.ndarray:
         """Weighted squared distance of each action's predicted state to the target (an
         ensemble: of the members' mean, plus `uncertainty` (default: this IIDM's) times
-        their weighted variance)."""
-        return self.score(self.target(s, o_des), self.predict(s), uncertainty)
+        their weighted variance); `floor` as `target`'s."""
+        return self.score(self.target(s, o_des, floor), self.predict(s), uncertainty)
 
     def score(
         self, target: np.ndarray, pred: np.ndarray, uncertainty: float | None = None
@@ -178,8 +183,14 @@ class IIDM:
         weight = self.uncertainty if uncertainty is None else uncertainty
         return mean**2 @ self.w2 + weight * spread
 
-    def __call__(self, s: np.ndarray, o_des: np.ndarray, uncertainty: float | None = None) -> int:
-        return int(np.argmin(self.costs(s, o_des, uncertainty)))
+    def __call__(
+        self,
+        s: np.ndarray,
+        o_des: np.ndarray,
+        uncertainty: float | None = None,
+        floor: np.ndarray | None = None,
+    ) -> int:
+        return int(np.argmin(self.costs(s, o_des, uncertainty, floor)))
 
 
 @dataclass
@@ -241,11 +252,12 @@ class CemIIDM(IIDM):
         s: np.ndarray,
         o_des: np.ndarray,
         uncertainty: float | None = None,
+        floor: np.ndarray | None = None,
         search: CemSearch | None = None,
     ) -> np.ndarray:
         """The action for `s`, from `search` (default: this IIDM's own stream)."""
         search = self.search if search is None else search
-        target = self.target(s, o_des).copy()
+        target = self.target(s, o_des, floor).copy()
         start = np.zeros(self.spec.action_dim) if search.warm is None else search.warm
         mean, std = start, np.full(self.spec.action_dim, self.std)
         best, best_cost = start, np.inf

@@ -110,6 +110,16 @@ class AgentConfig:
     change_threshold: float = setting(
         20.0, "CUSUM evidence for a change: higher, fewer false alarms and a later detection"
     )
+    change_clip: float = setting(
+        3.0,
+        "a tick's evidence is capped at this many baseline sds: one wild tick (a lost marker) "
+        "is not a change, a run of them is",
+    )
+    change_per_dim: bool = setting(
+        False,
+        "the detector weighs each dim's error by its own size in the baseline, not by its "
+        "step: a rise on a dim f predicts closely is not drowned by one it predicts loosely",
+    )
     settle_window: int = setting(
         100, "relearning ticks per window; f has settled when a window's error stops falling"
     )
