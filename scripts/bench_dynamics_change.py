@@ -9,8 +9,8 @@
 Per seed (taspl_core.bench.dynamics_change): `--nominal-minutes` of simulated nominal
 execution (every detection a false alarm), then, per variant, 60 s nominal, the switch
 mid-episode, and the run on until 120 s after the agent is back in execute. Prints one
-row per (seed, variant), then the table docs/benchmarks.md holds; `--out F` keeps the rows
-as JSON lines.
+row per (seed, variant), then a table of the variants (one row of docs/benchmarks.md's
+tables, for the settings given); `--out F` keeps the rows as JSON lines.
 """
 
 from __future__ import annotations

@@ -92,7 +92,8 @@ class OfflineTeaching:
             if mode == "expert":
                 o = s[list(self.env.task_spec.observed)]
                 h = np.clip(np.asarray(self.judge.expert(s)) / self.e_o, -1.0, 1.0)
-                action = self.agent.iidm(s, o + h * self.e_o)
+                floor = self.agent.taut_floor(self.agent.mode)
+                action = self.agent.iidm(s, o + h * self.e_o, floor=floor)
             else:
                 decision = self.agent.act(s, self.teacher(s) if mode == "teach" else None)
                 corrections += decision.corrected

@@ -10,20 +10,14 @@ import torch
 
 from taspl_core.bench.dynamics_change import Stream, WatchSpec, watch
 from taspl_core.method.agent import PilotingAgent
-from taspl_core.method.change_detection import ChangeDetector, Settling
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
 from taspl_core.method.settings import AgentConfig
 from tests.quick_models import CAR, quick_car_agent
 
 
 def detector(**changes) -> ChangeDetector:
     cfg = dataclasses.replace(AgentConfig(), **changes)
-    return ChangeDetector(
-        cfg.change_warmup,
-        cfg.change_drift,
-        cfg.change_threshold,
-        cfg.change_clip,
-        cfg.change_per_dim,
-    )
+    return ChangeDetector.of(cfg)
 
 
 def residual_of(x: float) -> np.ndarray:
@@ -81,7 +75,23 @@ def test_per_dim_finds_a_rise_on_a_dim_f_predicts_closely() -> None:
         assert not any(d.update(r) for r in rng.normal(0.0, 1.0, (5000, 2)) * sizes)
         risen = [d.update(r) for r in rng.normal(0.0, 1.0, (200, 2)) * sizes * [1.0, 8.0]]
         found[per_dim] = risen.index(True) + 1 if any(risen) else None
-    assert found[True] <= 15 and found[False] is None
+    assert found[True] is not None and found[True] <= 15 and found[False] is None
+
+
+def test_in_steps_x_is_the_log_error_of_the_residual_bit_for_bit() -> None:
+    """With change_per_dim off, the detector's x and baseline are log_error's own values (the
+    figures measured before residuals were passed stay as they were)."""
+    rng = np.random.default_rng(4)
+    warm, later = rng.normal(0.0, 1.0, (200, 4)) * [0.15, 0.1, 0.03, 0.08], rng.normal(size=4)
+    d = detector()
+    for r in warm:
+        d.update(r)
+    xs = [log_error(r) for r in warm]
+    assert d.median == float(np.median(xs))
+    d.update(later)
+    assert d.x == log_error(later)
+    with pytest.raises(ValueError, match="one value per state dim"):
+        d.update(0.5)  # a scalar x, as update() once took, is refused
 
 
 def test_bad_detector_settings_are_one_line() -> None:

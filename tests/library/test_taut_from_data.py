@@ -92,8 +92,8 @@ def test_evaluation_aims_without_the_probe() -> None:
     _see(agent, 0.40, 0.40)
     floors = []
     chooser = agent.iidm
-    agent.iidm = lambda s, o_des, weight=None, floor=None: (
-        floors.append(floor) or chooser(s, o_des, weight, floor)
+    agent.iidm = lambda s, o_des, weight=None, *, floor=None: (
+        floors.append(floor) or chooser(s, o_des, weight, floor=floor)
     )
     agent.decide(S)
     agent.act(S)
@@ -107,3 +107,5 @@ def test_bad_settings_are_refused() -> None:
     spec = task.spec
     with pytest.raises(ValueError, match="not angles"):
         TaskSpec(**{**vars(spec), "taut_dims": spec.angular})
+    with pytest.raises(ValueError, match="repeats"):
+        TaskSpec(**{**vars(spec), "taut_dims": (2, 2)})

@@ -10,7 +10,7 @@ learner:
     fdm_layers: [64, 64]
     fdm_online_updates: 10  # every T = 10 transitions: one f update per transition
     # The change detector (benchmarks.md, "Noticing changed dynamics", 10 seeds): f errs
-    # on x ten times more than on theta, so each dim's error is taken in units of its own
+    # on x about five times more than on theta, so each dim's error is taken in units of its own
     # baseline size (a moved pivot shows on theta); a tick's evidence is capped at 6 sds,
     # so the push's first few wild ticks are enough; and 30 of evidence, not 20, so a run
     # of starts the warm-up did not see raises no alarm: 0 false alarms in 5.3 h, push

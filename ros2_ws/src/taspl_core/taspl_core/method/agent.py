@@ -184,15 +184,7 @@ class PilotingAgent:
         self._owed_correction: tuple[np.ndarray, np.ndarray] | None = None
         self._owed_batch = False
         self.detector = (
-            ChangeDetector(
-                cfg.change_warmup,
-                cfg.change_drift,
-                cfg.change_threshold,
-                cfg.change_clip,
-                cfg.change_per_dim,
-            )
-            if cfg.detect_dynamics_change and dynamics.learns
-            else None
+            ChangeDetector.of(cfg) if cfg.detect_dynamics_change and dynamics.learns else None
         )
         self.settling: Settling | None = None
         """Set while f relearns because a change was detected: when to execute again."""
@@ -229,12 +221,14 @@ class PilotingAgent:
         seen, probed past while f relearns (a string longer than any pull seen hangs slack
         until the tool goes further). It only rises: a string shortened after a longer one
         was seen keeps aiming at the longer one's reach."""
+        check_mode(mode)
         if self._taut_seen is None or not self._taut_on:
             return None
         probe = self.cfg.taut_probe if mode == "relearn_dynamics" else 0.0
         return self._taut_seen + probe
 
     def _see_taut(self, s: np.ndarray) -> None:
+        """Hold the taut dims of `s` with the last state's (cfg.taut_from_data)."""
         if not (self.cfg.taut_from_data and self.spec.taut_dims):
             return
         value, last = s[list(self.spec.taut_dims)], self._taut_last
@@ -319,8 +313,8 @@ class PilotingAgent:
         o_des = self.policy.predict(s[self.observed])
         weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute")
         if self._evaluation is None:
-            return self.iidm(s, o_des, weight, floor)
-        return self.iidm(s, o_des, weight, floor, search=self._evaluation)
+            return self.iidm(s, o_des, weight, floor=floor)
+        return self.iidm(s, o_des, weight, floor=floor, search=self._evaluation)
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it

@@ -18,7 +18,7 @@ threshold 20 and z clipped at 3, a rise of 3 sds or more is reported after 9
 ticks, one of 1.5 sds after 21; the puck's nominal error comes in bursts of a few
 ticks as its string goes taut, which the clip keeps short of it: docs/benchmarks.md).
 
-While f relearns, `Settling` watches the same x in windows of `window` ticks
+While f relearns, `Settling` watches x in steps (per dim or not) in windows of `window` ticks
 and says settled when a window's mean no longer improves on the previous
 window's by `settle_tolerance`: f has learned what it can from what it sees.
 """
@@ -27,8 +27,12 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from taspl_core.method.settings import AgentConfig
 
 MAD_TO_SD = 1.4826
 """The MAD of a normal sample times this estimates its standard deviation."""
@@ -65,6 +69,17 @@ class ChangeDetector:
     square), not of its step: a dim f predicts closely (the car's beam angle) is not drowned
     by one it predicts loosely (the car's position)."""
 
+    @classmethod
+    def of(cls, cfg: AgentConfig) -> ChangeDetector:
+        """The detector the settings ask for (AgentConfig's change_*)."""
+        return cls(
+            warmup=cfg.change_warmup,
+            drift=cfg.change_drift,
+            threshold=cfg.change_threshold,
+            clip=cfg.change_clip,
+            per_dim=cfg.change_per_dim,
+        )
+
     def __post_init__(self) -> None:
         if self.warmup < 10:
             raise ValueError(f"change_warmup is at least 10 ticks, not {self.warmup}")
@@ -94,8 +109,10 @@ class ChangeDetector:
     def _arm(self, warm: np.ndarray) -> None:
         """The baseline from the warm-up's residuals: each dim's size, then x's median and
         MAD (robust to a few odd ticks)."""
-        size = np.sqrt(np.median(warm * warm, axis=0))
-        self.scale = np.maximum(size, MIN_DIM_SCALE) if self.per_dim else np.ones(warm.shape[1])
+        if self.per_dim:
+            self.scale = np.maximum(np.sqrt(np.median(warm * warm, axis=0)), MIN_DIM_SCALE)
+        else:
+            self.scale = np.ones(warm.shape[1])
         xs = np.array([log_error(r / self.scale) for r in warm])  # as update() takes x
         self.median = float(np.median(xs))
         self.sd = max(MAD_TO_SD * float(np.median(np.abs(xs - self.median))), MIN_SD)
@@ -104,7 +121,9 @@ class ChangeDetector:
         """Add f's residual of one tick (`residual`); True when the change is detected (then
         restart()). Its x is kept in `self.x`."""
         self.ticks += 1
-        r = np.atleast_1d(np.asarray(r, dtype=np.float64))
+        r = np.asarray(r, dtype=np.float64)
+        if r.ndim != 1 or (self._warm and r.shape != self._warm[0].shape):
+            raise ValueError(f"a residual is one value per state dim, not shape {r.shape}")
         if not self.armed:
             self._warm.append(r)
             if self.armed:

@@ -157,6 +157,7 @@ class IIDM:
         s: np.ndarray,
         o_des: np.ndarray,
         uncertainty: float | None = None,
+        *,
         floor: np.ndarray | None = None,
     ) -> np.ndarray:
         """Weighted squared distance of each action's predicted state to the target (an
@@ -188,9 +189,10 @@ class IIDM:
         s: np.ndarray,
         o_des: np.ndarray,
         uncertainty: float | None = None,
+        *,
         floor: np.ndarray | None = None,
     ) -> int:
-        return int(np.argmin(self.costs(s, o_des, uncertainty, floor)))
+        return int(np.argmin(self.costs(s, o_des, uncertainty, floor=floor)))
 
 
 @dataclass
@@ -252,6 +254,7 @@ class CemIIDM(IIDM):
         s: np.ndarray,
         o_des: np.ndarray,
         uncertainty: float | None = None,
+        *,
         floor: np.ndarray | None = None,
         search: CemSearch | None = None,
     ) -> np.ndarray:

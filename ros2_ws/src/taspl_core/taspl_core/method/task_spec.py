@@ -76,6 +76,8 @@ class TaskSpec:
             )
         if not set(self.taut_dims) <= set(self.unobserved):
             raise ValueError(f"{self.name}: taut_dims {self.taut_dims} must be unobserved dims")
+        if len(set(self.taut_dims)) != len(self.taut_dims):
+            raise ValueError(f"{self.name}: taut_dims {self.taut_dims} repeats a dim")
         if set(self.taut_dims) & set(self.angular):
             raise ValueError(f"{self.name}: taut_dims {self.taut_dims} must be lengths, not angles")
         if self.action_values and len(self.action_values) != self.num_actions:
