@@ -9,8 +9,9 @@ import pytest
 import torch
 
 from taspl_core.bench.dynamics_change import Stream, WatchSpec, watch
+from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.agent import PilotingAgent
-from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error, stood_still
 from taspl_core.method.settings import AgentConfig
 from tests.quick_models import CAR, quick_car_agent
 
@@ -105,6 +106,14 @@ def test_bad_detector_settings_are_one_line() -> None:
         Settling(0, 0.05)
 
 
+def test_a_robot_stood_still_when_no_dim_moved_past_the_tolerance() -> None:
+    s, delta = np.array([0.5, 0.2, 0.2, 1.8]), np.array([0.002, 0.002, 0.01, 0.05])
+    assert stood_still(s, s, delta, 0.1)
+    assert stood_still(s, s + 0.09 * delta, delta, 0.1)
+    assert not stood_still(s, s + np.array([0.0, 0.0, 0.0, 0.2 * 0.05]), delta, 0.1)  # phi moved
+    assert not stood_still(s, s + 0.09 * delta, delta, 0.05)
+
+
 def test_settling_waits_for_the_error_to_stop_falling() -> None:
     s = Settling(window=10, tolerance=0.05)
     falling = [s.update(x) for x in np.repeat([3.0, 2.0, 1.0], 10)]
@@ -192,3 +201,29 @@ def test_the_benchmark_row_of_one_seed(car) -> None:
     assert row["detected"] and 0 < row["delay_s"] <= 10.0
     assert row["relearn_s"] >= car.cfg.explore_steps * 0.2  # the N_e random steps at 5 Hz
     assert row["episodes_after"] >= 1
+
+
+@pytest.mark.parametrize("still", [0.0, 0.1])
+def test_a_stalled_robot_adds_nothing_to_the_detector_with_change_still(car, still) -> None:
+    """The puck's weaker seeds stall for minutes (the tool held, or pressed on a bound),
+    and as many identical ticks were read as that much evidence: with change_still the
+    detector skips a tick on which no state dim moved, and counts every other."""
+    stream = Stream.executing(CAR, car.policy, car.fdm, seed=5, change_still=still)
+    agent = stream.agent
+    stream.run_for(60.0)  # past the warm-up
+    assert agent.mode == "execute" and agent.detector.armed
+    ticks = agent.detector.ticks
+    for _ in range(3):  # the world holds the state, whatever the action (3: no alarm yet)
+        agent.act(stream.s)
+        agent.observe(stream.s)
+    assert agent.detector.ticks == ticks + (0 if still else 3)
+    stream.run_for(10.0)  # the car moves again: every tick counts
+    assert agent.detector.ticks > ticks + (0 if still else 3)
+
+
+def test_change_still_is_a_tolerance_of_at_least_zero() -> None:
+    env = TaskEnv(CAR)
+    for bad in (-0.1, float("nan")):
+        cfg = dataclasses.replace(AgentConfig(), change_still=bad)
+        with pytest.raises(ValueError, match="change_still is at least 0 steps"):
+            PilotingAgent.create(env.spec, env.task.state_scale, env.task.delta_scale, cfg, 0)

@@ -42,7 +42,13 @@ import torch
 
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
-from taspl_core.method.change_detection import ChangeDetector, Settling, log_error, residual
+from taspl_core.method.change_detection import (
+    ChangeDetector,
+    Settling,
+    log_error,
+    residual,
+    stood_still,
+)
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
@@ -164,6 +170,8 @@ class PilotingAgent:
         self._evaluation: CemSearch | None = None
         if not (math.isfinite(cfg.taut_probe) and cfg.taut_probe >= 0):
             raise ValueError(f"taut_probe is a distance of at least 0, not {cfg.taut_probe}")
+        if not (math.isfinite(cfg.change_still) and cfg.change_still >= 0):
+            raise ValueError(f"change_still is at least 0 steps, not {cfg.change_still}")
         if cfg.continuous_actions:
             acting, evaluating = rng.integers(2**63, size=2)
             self._search_rng = np.random.default_rng(acting)
@@ -358,7 +366,7 @@ class PilotingAgent:
         s_next = np.asarray(s_next, dtype=np.float64)
         self._see_taut(s_next)
         s, a = self._prev
-        r = self._residual(s, s_next) if self._watching() else None
+        r = self._residual(s, s_next) if self._watching(s, s_next) else None
         self._prev = None
         mode = self.mode  # what the agent was doing when it took this action
         if self.mode == "explore" and self.dynamics.needs_explore:  # the initial phase
@@ -380,12 +388,18 @@ class PilotingAgent:
         delta = self.fdm.delta_scale.numpy().astype(np.float64)
         return residual(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
 
-    def _watching(self) -> bool:
-        """Whether f's error on this tick is used: by the detector in execute; by the
-        settling while a detected change is relearned (on ticks taken in relearn_dynamics
-        only: not the random steps of a fresh f)."""
+    def _watching(self, s: np.ndarray, s_next: np.ndarray) -> bool:
+        """Whether f's error on this tick is used: by the detector in execute, unless the
+        robot stood still (cfg.change_still); by the settling while a detected change is
+        relearned (on ticks taken in relearn_dynamics only: not the random steps of a fresh
+        f)."""
         if self.mode == "execute":
-            return self.detector is not None
+            if self.detector is None or not self.cfg.change_still:
+                return self.detector is not None
+            delta = self.fdm.delta_scale.numpy().astype(np.float64)
+            return not stood_still(
+                s, self.spec.unwrap_next(s, s_next), delta, self.cfg.change_still
+            )
         return self.mode == "relearn_dynamics" and self.settling is not None
 
     def _watch(self, r: np.ndarray, mode: str) -> None:

@@ -120,6 +120,11 @@ class AgentConfig:
         "the detector weighs each dim's error by its own size in the baseline, not by its "
         "step: a rise on a dim f predicts closely is not drowned by one it predicts loosely",
     )
+    change_still: float = setting(
+        0.0,
+        "the detector skips ticks where no state dim moved more than this many of its steps "
+        "(0: none skipped): a stalled robot's ticks repeat one observation, not new evidence",
+    )
     settle_window: int = setting(
         100, "relearning ticks per window; f has settled when a window's error stops falling"
     )
