@@ -11,7 +11,7 @@ import torch
 from taspl_core.bench.dynamics_change import Stream, WatchSpec, watch
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.agent import PilotingAgent
-from taspl_core.method.change_detection import ChangeDetector, Settling, log_error, stood_still
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
 from taspl_core.method.settings import AgentConfig
 from tests.quick_models import CAR, quick_car_agent
 
@@ -104,14 +104,6 @@ def test_bad_detector_settings_are_one_line() -> None:
         detector(change_clip=0.5)
     with pytest.raises(ValueError, match="settle_window is at least 1"):
         Settling(0, 0.05)
-
-
-def test_a_robot_stood_still_when_no_dim_moved_past_the_tolerance() -> None:
-    s, delta = np.array([0.5, 0.2, 0.2, 1.8]), np.array([0.002, 0.002, 0.01, 0.05])
-    assert stood_still(s, s, delta, 0.1)
-    assert stood_still(s, s + 0.09 * delta, delta, 0.1)
-    assert not stood_still(s, s + np.array([0.0, 0.0, 0.0, 0.2 * 0.05]), delta, 0.1)  # phi moved
-    assert not stood_still(s, s + 0.09 * delta, delta, 0.05)
 
 
 def test_settling_waits_for_the_error_to_stop_falling() -> None:

@@ -47,12 +47,12 @@ from taspl_core.method.change_detection import (
     Settling,
     log_error,
     residual,
-    stood_still,
 )
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
 from taspl_core.method.settings import AgentConfig
+from taspl_core.method.stalls import StallGuard, stood_still
 from taspl_core.method.task_spec import TaskSpec
 
 MODES = ("explore", "teach", "execute", "relearn_dynamics")
@@ -170,8 +170,14 @@ class PilotingAgent:
         self._evaluation: CemSearch | None = None
         if not (math.isfinite(cfg.taut_probe) and cfg.taut_probe >= 0):
             raise ValueError(f"taut_probe is a distance of at least 0, not {cfg.taut_probe}")
-        if not (math.isfinite(cfg.change_still) and cfg.change_still >= 0):
-            raise ValueError(f"change_still is at least 0 steps, not {cfg.change_still}")
+        for name in ("change_still", "stall_escape"):
+            if not (math.isfinite(getattr(cfg, name)) and getattr(cfg, name) >= 0):
+                raise ValueError(f"{name} is at least 0 steps, not {getattr(cfg, name)}")
+        if cfg.stall_escape and cfg.continuous_actions:
+            raise ValueError("stall_escape is for the discrete IIDM: set it 0 with iidm 'cem'")
+        self._stalls = StallGuard(spec, cfg.stall_escape)
+        self._evaluation_stalls = StallGuard(spec, cfg.stall_escape)
+        """cfg.stall_escape: the agent's own decisions, and the evaluation's (decide)."""
         if cfg.continuous_actions:
             acting, evaluating = rng.integers(2**63, size=2)
             self._search_rng = np.random.default_rng(acting)
@@ -321,14 +327,26 @@ class PilotingAgent:
         o_des = self.policy.predict(s[self.observed])
         weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute")
         if self._evaluation is None:
-            return self.iidm(s, o_des, weight, floor=floor)
+            action = self._choose(s, o_des, self._evaluation_stalls, weight, floor=floor)
+            self._evaluation_stalls.took(s, action)
+            return action
         return self.iidm(s, o_des, weight, floor=floor, search=self._evaluation)
+
+    def _choose(self, s: np.ndarray, o_des: np.ndarray, stalls: StallGuard, *args, **kw) -> Action:
+        """The IIDM's action, but not the one that left the robot standing still in `s`
+        (cfg.stall_escape)."""
+        delta = None if self.fdm is None else self.fdm.delta_scale.numpy().astype(np.float64)
+        exclude = stalls.excluded(s, delta)
+        if exclude is not None:
+            kw["exclude"] = exclude
+        return self.iidm(s, o_des, *args, **kw)
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it
         corrects (TIPS-style oracles); pass it to act() with the correction."""
         o_des = self.policy.predict(np.asarray(s)[self.observed])
-        return Decision(self.iidm(s, o_des, floor=self.taut_floor(self.mode)), o_des)
+        action = self._choose(s, o_des, self._stalls, floor=self.taut_floor(self.mode))
+        return Decision(action, o_des)
 
     def act(
         self, s: np.ndarray, h: np.ndarray | None = None, proposal: Decision | None = None
@@ -342,7 +360,7 @@ class PilotingAgent:
             action, o_des = self.dynamics.random_action(s), o.copy()
         elif h is not None and np.any(h) and self.mode == "teach":
             o_des = o + np.asarray(h) * self.e_o
-            action = self.iidm(s, o_des, floor=self.taut_floor(self.mode))
+            action = self._choose(s, o_des, self._stalls, floor=self.taut_floor(self.mode))
             self._owed_correction = (o, o_des.copy())
             self.corrections += 1
             corrected = True
@@ -357,6 +375,8 @@ class PilotingAgent:
             self.taught += 1
             self._owed_batch = self.taught % self.cfg.t_update == 0
         self._prev, self._prev_next = (s, action), None
+        if not self.spec.continuous:
+            self._stalls.took(s, action)
         return Decision(action, o_des, corrected)
 
     def observe(self, s_next: np.ndarray) -> None:
@@ -425,6 +445,7 @@ class PilotingAgent:
     def end_episode(self) -> None:
         """The next state is a reset, not the outcome of the last action (nor held with it)."""
         self._prev = self._taut_last = None
+        self._stalls.forget()
 
     def learn(self) -> None:
         """The pi_o updates owed by the last act(): the immediate update on its

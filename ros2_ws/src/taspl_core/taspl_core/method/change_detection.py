@@ -50,15 +50,6 @@ def residual(s_next: np.ndarray, predicted: np.ndarray, delta_scale: np.ndarray)
     return (np.asarray(s_next, dtype=np.float64) - predicted) / delta_scale
 
 
-def stood_still(
-    s: np.ndarray, s_next: np.ndarray, delta_scale: np.ndarray, tolerance: float
-) -> bool:
-    """Whether no state dim moved more than `tolerance` of its step: a stalled robot (held
-    still, or pressing on a bound) repeats one observation tick after tick, and as many
-    ticks would count it as that much evidence."""
-    return bool(np.all(np.abs(np.asarray(s_next, dtype=np.float64) - s) <= tolerance * delta_scale))
-
-
 def log_error(r: np.ndarray) -> float:
     """x: the log of the mean squared residual over the state dims."""
     return float(np.log(np.mean(r * r) + 1e-12))

@@ -191,8 +191,14 @@ class IIDM:
         uncertainty: float | None = None,
         *,
         floor: np.ndarray | None = None,
+        exclude: int | None = None,
     ) -> int:
-        return int(np.argmin(self.costs(s, o_des, uncertainty, floor=floor)))
+        """The argmin; `exclude`: an action not to take (it left the robot standing still)."""
+        costs = self.costs(s, o_des, uncertainty, floor=floor)
+        if exclude is not None:
+            costs = costs.copy()
+            costs[exclude] = np.inf
+        return int(np.argmin(costs))
 
 
 @dataclass

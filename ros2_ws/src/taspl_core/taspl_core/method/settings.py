@@ -120,6 +120,11 @@ class AgentConfig:
         "the detector weighs each dim's error by its own size in the baseline, not by its "
         "step: a rise on a dim f predicts closely is not drowned by one it predicts loosely",
     )
+    stall_escape: float = setting(
+        0.0,
+        "after a tick on which no state dim moved more than this many of its steps, the "
+        "discrete IIDM does not repeat that action from there (0: off): it would stall for good",
+    )
     change_still: float = setting(
         0.0,
         "the detector skips ticks where no state dim moved more than this many of its steps "
