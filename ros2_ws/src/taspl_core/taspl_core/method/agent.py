@@ -42,12 +42,7 @@ import torch
 
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import demo_buffer
-from taspl_core.method.change_detection import (
-    ChangeDetector,
-    Settling,
-    log_error,
-    residual,
-)
+from taspl_core.method.change_detection import ChangeDetector, Settling, log_error, residual
 from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
@@ -328,18 +323,22 @@ class PilotingAgent:
         weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute")
         if self._evaluation is None:
             action = self._choose(s, o_des, self._evaluation_stalls, weight, floor=floor)
-            self._evaluation_stalls.took(s, action)
+            if self._evaluation_stalls.tolerance:
+                self._evaluation_stalls.took(s, action)
             return action
         return self.iidm(s, o_des, weight, floor=floor, search=self._evaluation)
 
     def _choose(self, s: np.ndarray, o_des: np.ndarray, stalls: StallGuard, *args, **kw) -> Action:
         """The IIDM's action, but not the one that left the robot standing still in `s`
         (cfg.stall_escape)."""
-        delta = None if self.fdm is None else self.fdm.delta_scale.numpy().astype(np.float64)
-        exclude = stalls.excluded(s, delta)
+        exclude = stalls.excluded(s, self._steps()) if stalls.tolerance else None
         if exclude is not None:
             kw["exclude"] = exclude
         return self.iidm(s, o_des, *args, **kw)
+
+    def _steps(self) -> np.ndarray | None:
+        """The size of a step of each state dim, f's delta_scale (None: no learned f)."""
+        return None if self.fdm is None else self.fdm.delta_scale.numpy().astype(np.float64)
 
     def propose(self, s: np.ndarray) -> Decision:
         """What the agent would do in `s`, for a teacher that judges the action before it
@@ -375,7 +374,7 @@ class PilotingAgent:
             self.taught += 1
             self._owed_batch = self.taught % self.cfg.t_update == 0
         self._prev, self._prev_next = (s, action), None
-        if not self.spec.continuous:
+        if self._stalls.tolerance:  # discrete only (refused with the CEM IIDM)
             self._stalls.took(s, action)
         return Decision(action, o_des, corrected)
 
@@ -405,8 +404,7 @@ class PilotingAgent:
     def _residual(self, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
         """f's error per dim, in steps, on the last action, taken at `s`, and the s' it led
         to, before f learns from them."""
-        delta = self.fdm.delta_scale.numpy().astype(np.float64)
-        return residual(self.spec.unwrap_next(s, s_next), self.last_prediction(), delta)
+        return residual(self.spec.unwrap_next(s, s_next), self.last_prediction(), self._steps())
 
     def _watching(self, s: np.ndarray, s_next: np.ndarray) -> bool:
         """Whether f's error on this tick is used: by the detector in execute, unless the
@@ -416,10 +414,8 @@ class PilotingAgent:
         if self.mode == "execute":
             if self.detector is None or not self.cfg.change_still:
                 return self.detector is not None
-            delta = self.fdm.delta_scale.numpy().astype(np.float64)
-            return not stood_still(
-                s, self.spec.unwrap_next(s, s_next), delta, self.cfg.change_still
-            )
+            moved_to = self.spec.unwrap_next(s, s_next)
+            return not stood_still(s, moved_to, self._steps(), self.cfg.change_still)
         return self.mode == "relearn_dynamics" and self.settling is not None
 
     def _watch(self, r: np.ndarray, mode: str) -> None:
