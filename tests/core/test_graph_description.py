@@ -251,3 +251,40 @@ def test_the_quick_demo_runs_the_same_story_with_a_quarter_of_the_episodes() -> 
         assert short.options.episodes == max(2, round(full.options.episodes / 4)), short.name
         assert short.options.explore_steps == 400 and full.options.explore_steps == -1
         assert short.options.mode == full.options.mode and short.options.lockstep
+
+
+def test_each_task_of_the_demo_reads_only_its_own_phases_so_tasks_run_side_by_side() -> None:
+    from taspl_core.graph.demo_story import _teacher_phase, phases, task_chains
+
+    plan = phases()
+    chains = task_chains(plan)
+    assert [[p.name for p in c] for c in chains] == [
+        ["car_teach", "car_execute", "car_push", "car_pivot_moved"],
+        ["puck_teach", "puck_long_string"],
+    ]
+    for chain in chains:
+        earlier: set[str] = set()
+        for phase in chain:
+            reads = phase.copy_policy_from or (_teacher_phase(phase) if phase.options.load else "")
+            assert not reads or reads in earlier, phase.name
+            earlier.add(phase.name)
+
+
+def test_a_failing_task_stops_the_one_beside_it_and_its_error_is_returned() -> None:
+    import threading
+
+    from taspl_core.graph.demo_story import _run_side_by_side, phases, task_chains
+
+    chains, stop, ran = task_chains(phases()), threading.Event(), []
+
+    def run_chain(chain, env, position) -> None:
+        if position == 1:
+            raise RuntimeError("phase puck_teach failed (status 1)")
+        while not stop.wait(0.01):  # a graph that would run on: only the stop ends it
+            pass
+        ran.append(chain[0].name)
+
+    envs = [{"ROS_DOMAIN_ID": "7"}, {"ROS_DOMAIN_ID": "8"}]
+    failure = _run_side_by_side(run_chain, chains, envs, stop)
+    assert isinstance(failure, RuntimeError) and "puck_teach failed" in str(failure)
+    assert stop.is_set() and ran == ["car_teach"]

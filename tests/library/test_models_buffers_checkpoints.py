@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,11 +13,14 @@ import torch
 from taspl_core.method import checkpoints
 from taspl_core.method.buffers import experience_buffer
 from taspl_core.method.models import (
+    FdmEnsemble,
     ForwardModel,
     StateActionPolicy,
     TaskPolicy,
     Trainer,
     action_loss,
+    fdm_loss,
+    policy_loss,
 )
 
 
@@ -153,3 +158,47 @@ def test_checkpoint_loading_runs_no_pickled_code_and_says_so_without_advice(tmp_
     with pytest.raises(checkpoints.CheckpointError, match="pickled Python objects; refused") as e:
         checkpoints.load(tmp_path / "evil.pt", "policy", "car_balance")
     assert "weights_only" not in str(e.value) and "pwned" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kind", ["policy", "ensemble"])
+def test_the_trainer_steps_as_torchs_adam_bit_for_bit(kind):
+    """The Trainer's Adam is torch.optim.Adam(foreach=False) written out (no torch._dynamo
+    import); the same floats in the same order, so every pinned curve stays as it was."""
+
+    def model() -> torch.nn.Module:
+        torch.manual_seed(3)
+        if kind == "policy":
+            return TaskPolicy(2, (32, 32), [1.0, 2.0], [0.1, 0.2])
+        return FdmEnsemble([ForwardModel(3, 5, (32,), [1.0] * 3, [0.1] * 3) for _ in range(3)])
+
+    mine, theirs = model(), model()
+    trainer = Trainer(mine, lr=0.005)
+    adam = torch.optim.Adam(theirs.parameters(), lr=0.005, foreach=False)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        if kind == "policy":
+            x, y = rng.normal(size=(16, 2)), rng.normal(size=(16, 2))
+            losses = [policy_loss(m, x, y) for m in (mine, theirs)]
+        else:
+            s, a, s2 = rng.normal(size=(16, 3)), rng.integers(0, 5, 16), rng.normal(size=(16, 3))
+            losses = [fdm_loss(m, s, a, s2) for m in (mine, theirs)]
+        trainer.step(losses[0])
+        adam.zero_grad()
+        losses[1].backward()
+        adam.step()
+    for p, q in zip(mine.parameters(), theirs.parameters(), strict=True):
+        assert torch.equal(p, q)
+
+
+def test_a_process_that_trains_never_imports_torchs_compiler():
+    """Any torch.optim optimizer imports torch._dynamo on first use: ~2 s of each process's
+    start (the learner, every bench worker) for a compiler nothing here runs."""
+    code = (
+        "import sys, numpy as np, torch\n"
+        "from taspl_core.method.models import TaskPolicy, Trainer, policy_loss\n"
+        "p = TaskPolicy(2, (8,), [1.0, 1.0], [1.0, 1.0])\n"
+        "Trainer(p, 0.01).step(policy_loss(p, np.zeros((4, 2)), np.ones((4, 2))))\n"
+        "print('torch._dynamo' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr

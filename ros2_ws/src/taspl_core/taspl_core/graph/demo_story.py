@@ -4,19 +4,28 @@ Each phase is one run of the whole graph (the same description `bringup`
 starts), in lockstep with fixed seeds, and ends when the learner has done
 its episodes. The phases share checkpoint folders: teaching leaves pi_o
 there, the changed-dynamics phases start from that pi_o alone and relearn f.
+A phase reads only its own task's earlier phases, so in lockstep the car's
+and the puck's phases run side by side, each task on its own ROS domain: one
+lockstep graph is a chain of processes one after another and keeps about 1.3
+cores busy, so two of them fill a 2-core machine.
 """
 
 from __future__ import annotations
 
+import contextlib
 import shutil
+import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import domain_coordinator
 from tqdm import tqdm
 
 from taspl_core.graph.description import GraphOptions, NodeSpec, describe_graph
+from taspl_core.graph.report import describe
 from taspl_core.graph.supervisor import Supervisor
 from taspl_core.method.episodes import EpisodeLog
 
@@ -88,6 +97,102 @@ def phases(
     ]
 
 
+def task_chains(plan: list[Phase]) -> list[list[Phase]]:
+    """The phases grouped by task, each group in the plan's order."""
+    chains: dict[str, list[Phase]] = {}
+    for phase in plan:
+        chains.setdefault(phase.options.task, []).append(phase)
+    return list(chains.values())
+
+
+def run_story(
+    plan: list[Phase],
+    report: Path,
+    share_dir: Callable[[str], Path],
+    resolve: Callable[[NodeSpec], Path],
+    control_rate: Callable[[str], float],
+    env: dict[str, str],
+    log: Callable[[str], None],
+    say: Callable[[str], None],
+) -> dict[str, list[dict[str, str]]]:
+    """Run every phase; return each one's episodes by name.
+
+    In lockstep without a viewer the tasks run side by side: the first on `env`'s domain,
+    the others each on a domain reserved with domain_coordinator (the launch_testing way).
+    A person teaching, or someone watching, gets one phase at a time, in the plan's order.
+    """
+    chains = task_chains(plan)
+    # Here, not in the threads: the tasks' modules import each other (an import deadlock).
+    rates = {chain[0].options.task: control_rate(chain[0].options.task) for chain in chains}
+    side_by_side = all(
+        p.options.lockstep and not (p.options.viewer or p.options.viewer_bridge) for p in plan
+    )
+    results: dict[str, list[dict[str, str]]] = {}
+    stop = threading.Event()
+
+    def run_chain(chain: list[Phase], chain_env: dict[str, str], position: int) -> None:
+        for phase in chain:
+            if stop.is_set():
+                return
+            number = plan.index(phase) + 1
+            say(f"== phase {number}/{len(plan)}: {phase.title}")
+            rate = rates[phase.options.task]
+            episodes = run_phase(
+                phase, report, share_dir, resolve, rate, chain_env, log, stop, position
+            )
+            results[phase.name] = episodes
+            say(f"   {phase.name}: {describe(episodes)}")
+
+    if not side_by_side:
+        for chain in chains:
+            run_chain(chain, env, 0)
+        return results
+    own = int(env.get("ROS_DOMAIN_ID") or 0)
+    with contextlib.ExitStack() as domains:
+        envs = [env]
+        for _ in chains[1:]:
+            domain = domains.enter_context(domain_coordinator.domain_id(_other_than(own)))
+            envs.append({**env, "ROS_DOMAIN_ID": str(domain)})
+            say(f"demo: {chains[len(envs) - 1][0].options.task} on ROS_DOMAIN_ID={domain}")
+        failure = _run_side_by_side(run_chain, chains, envs, stop)
+    if failure is not None:
+        raise failure
+    return results
+
+
+def _run_side_by_side(
+    run_chain: Callable[[list[Phase], dict[str, str], int], None],
+    chains: list[list[Phase]],
+    envs: list[dict[str, str]],
+    stop: threading.Event,
+) -> BaseException | None:
+    """Each chain in a thread; the first failure (or Ctrl-C) stops the others' graphs.
+    Returned, not raised, so domain_coordinator (which retries on OSError) never sees it."""
+    with ThreadPoolExecutor(len(chains)) as pool:
+        futures = [
+            pool.submit(run_chain, c, e, i)
+            for i, (c, e) in enumerate(zip(chains, envs, strict=True))
+        ]
+        try:
+            done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+            failed = [f.exception() for f in done if f.exception() is not None]
+            if failed:
+                stop.set()
+                return failed[0]
+            wait(futures)
+            return None
+        except BaseException as interrupted:  # Ctrl-C: stop every graph, then say so
+            stop.set()
+            wait(futures)
+            return interrupted
+
+
+def _other_than(domain: int) -> Callable[[], int]:
+    """domain_coordinator's selector over 1-100, skipping the domain the demo was given."""
+    candidates = iter(d for d in range(1, 101) if d != domain)
+    return lambda: next(candidates)
+
+
 def phase_dirs(report: Path, phase: Phase) -> tuple[Path, Path]:
     """(checkpoint folder, bag folder) of a phase inside the report."""
     return report / "checkpoints" / phase.name, report / "bags" / phase.name
@@ -101,8 +206,11 @@ def run_phase(
     task_control_rate: float,
     env: dict[str, str],
     log: Callable[[str], None],
+    stop: threading.Event | None = None,
+    position: int = 0,
 ) -> list[dict[str, str]]:
-    """Run one phase to its end with a progress bar per episode; return its episodes."""
+    """Run one phase to its end with a progress bar per episode (at line `position`);
+    return its episodes. `stop` set ends the phase's graph and fails the phase."""
     ckpt, bag = phase_dirs(report, phase)
     source = phase.copy_policy_from
     if source:
@@ -120,7 +228,7 @@ def run_phase(
     before = len(EpisodeLog.read(episodes_csv)) if episodes_csv.exists() else 0
     supervisor = Supervisor(resolve, env, log, log_dir=report / "logs" / phase.name)
     supervisor.start(describe_graph(opts, share_dir, task_control_rate))
-    bar = tqdm(total=opts.episodes, desc=phase.name, unit="episode")
+    bar = tqdm(total=opts.episodes, desc=phase.name, unit="episode", position=position)
 
     def progress() -> bool:
         rows = EpisodeLog.read(episodes_csv)[before:] if episodes_csv.exists() else []
@@ -135,9 +243,12 @@ def run_phase(
         return False
 
     start = time.monotonic()
-    status = supervisor.wait(until=progress, poll_s=0.5)
+    stopped = stop or threading.Event()
+    status = supervisor.wait(until=lambda: progress() or stopped.is_set(), poll_s=0.5)
     progress()
     bar.close()
+    if stopped.is_set():
+        raise RuntimeError(f"phase {phase.name} stopped")
     if status != 0:
         raise RuntimeError(f"phase {phase.name} failed (status {status})")
     log(f"[demo] {phase.name} done in {time.monotonic() - start:.0f} s")

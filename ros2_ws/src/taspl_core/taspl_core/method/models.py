@@ -325,17 +325,39 @@ class StateActionPolicy(_NumpyMirrored):
 class Trainer:
     """Adam on one model; one call = one gradient step.
 
-    `foreach=False`: for networks this small the per-tensor loop is ~30% faster.
+    torch.optim.Adam(foreach=False) written out, the same floats in the same order (a test
+    holds them equal bit for bit): every torch.optim optimizer imports torch._dynamo on
+    first use, about 2 s of the start of each process that learns (the learner node, every
+    bench worker) for a compiler nothing here runs. The per-tensor loop is what suits
+    networks this small.
     """
+
+    BETAS = (0.9, 0.999)
+    EPS = 1e-8
 
     def __init__(self, model: nn.Module, lr: float):
         self.model = model
-        self.opt = torch.optim.Adam(model.parameters(), lr=lr, foreach=False)
+        self.lr = lr
+        self.params = [p for p in model.parameters() if p.requires_grad]
+        self.moments = [(torch.zeros_like(p), torch.zeros_like(p)) for p in self.params]
+        self.steps = [0.0] * len(self.params)
+        """Adam's step count per tensor: a tensor without a gradient is not stepped."""
 
     def step(self, loss: torch.Tensor) -> float:
-        self.opt.zero_grad()
+        for p in self.params:
+            p.grad = None
         loss.backward()
-        self.opt.step()
+        beta1, beta2 = self.BETAS
+        with torch.no_grad():
+            for i, (p, (mean, sq_mean)) in enumerate(zip(self.params, self.moments, strict=True)):
+                if p.grad is None:
+                    continue
+                self.steps[i] += 1.0
+                t = self.steps[i]
+                mean.lerp_(p.grad, 1 - beta1)
+                sq_mean.mul_(beta2).addcmul_(p.grad, p.grad, value=1 - beta2)
+                denom = (sq_mean.sqrt() / (1 - beta2**t) ** 0.5).add_(self.EPS)
+                p.addcdiv_(mean, denom, value=-(self.lr / (1 - beta1**t)))
         return float(loss.detach())
 
 

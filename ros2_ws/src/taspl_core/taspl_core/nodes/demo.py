@@ -5,8 +5,10 @@
 
 Phases, each a run of the whole graph in lockstep: car balancing (explore,
 teach with the oracle, execute), the push and pivot-moved variants (pi_o
-reused, only f relearned, no corrections), then object pulling taught and
-reused with a longer string. The report folder gets the figures, a
+reused, only f relearned, no corrections), and object pulling taught and
+reused with a longer string. With the oracle the car's phases and the puck's
+run side by side, the puck's on a ROS domain of its own (printed); with a
+person teaching, or a viewer, one phase at a time. The report folder gets the figures, a
 summary.md of them (and summary.html, the same as one page), the bags and the checkpoints.
 To watch a phase live, give --viewer-bridge and open ws://127.0.0.1:8765 in Foxglove.
 """
@@ -19,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from taspl_core.graph.demo_story import Phase, phase_dirs, phases, run_phase
+from taspl_core.graph.demo_story import Phase, phase_dirs, phases, run_story
 from taspl_core.graph.report import (
     describe,
     episode_paths,
@@ -44,6 +46,14 @@ WATCH_HINT = (
 def _log(line: str) -> None:
     if "[bringup] started" not in line and "finished; stopping" not in line:
         print(line, file=sys.stderr, flush=True)
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
+def _control_rate(task: str) -> float:
+    return make_task(task).control_rate
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,15 +84,10 @@ def main(argv: list[str] | None = None) -> int:
     env.setdefault("OMP_NUM_THREADS", "1")
 
     start = time.monotonic()
-    results: dict[str, list[dict[str, str]]] = {}
     plan = phases(0.25 if args.quick else 1.0, args.teacher, args.viewer, args.viewer_bridge)
     if not args.viewer_bridge:
         print(WATCH_HINT, flush=True)
-    for i, phase in enumerate(plan, 1):
-        print(f"\n== phase {i}/{len(plan)}: {phase.title}", flush=True)
-        rate = make_task(phase.options.task).control_rate
-        results[phase.name] = run_phase(phase, report, share_dir, executable_path, rate, env, _log)
-        print(f"   {describe(results[phase.name])}", flush=True)
+    results = run_story(plan, report, share_dir, executable_path, _control_rate, env, _log, _say)
 
     figures = write_figures(report, plan, results)
     summary = write_summary(report, plan, results, figures, time.monotonic() - start)
