@@ -42,16 +42,19 @@ def test_ament_python_layout(pkg: str) -> None:
 
 @pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
 def test_executables_land_in_lib_pkg(pkg: str) -> None:
+    helps = {}
     for exe in _console_scripts(pkg):
         path = INSTALL / pkg / "lib" / pkg / exe
         assert path.is_file(), f"{exe} of {pkg} is not installed at {path}"
-        help_run = subprocess.run(
+        helps[exe] = subprocess.Popen(  # all at once: each is mostly its imports
             ["bash", "-c", f"source {ROOT / 'env.sh'} && {path} --help"],
-            capture_output=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=120,
         )
-        assert help_run.returncode == 0, f"{exe} --help failed:\n{help_run.stderr}"
+    for exe, help_run in helps.items():
+        _, err = help_run.communicate(timeout=120)
+        assert help_run.returncode == 0, f"{exe} --help failed:\n{err}"
 
 
 OUTSIDE_PROGRAM = textwrap.dedent(
