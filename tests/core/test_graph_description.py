@@ -288,3 +288,11 @@ def test_a_failing_task_stops_the_one_beside_it_and_its_error_is_returned() -> N
     failure = _run_side_by_side(run_chain, chains, envs, stop)
     assert isinstance(failure, RuntimeError) and "puck_teach failed" in str(failure)
     assert stop.is_set() and ran == ["car_teach"]
+
+
+def test_the_second_task_never_takes_the_demos_own_domain() -> None:
+    from taspl_core.graph.demo_story import _other_than
+
+    pick = _other_than(3)
+    picks = [pick() for _ in range(200)]
+    assert 3 not in picks and set(picks) == set(range(1, 101)) - {3}

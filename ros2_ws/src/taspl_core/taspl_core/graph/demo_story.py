@@ -13,6 +13,7 @@ cores busy, so two of them fill a 2-core machine.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import shutil
 import threading
 import time
@@ -188,8 +189,9 @@ def _run_side_by_side(
 
 
 def _other_than(domain: int) -> Callable[[], int]:
-    """domain_coordinator's selector over 1-100, skipping the domain the demo was given."""
-    candidates = iter(d for d in range(1, 101) if d != domain)
+    """domain_coordinator's selector over 1-100, skipping the domain the demo was given
+    (round and round: after 100 tries domain_coordinator says none is free)."""
+    candidates = itertools.cycle(d for d in range(1, 101) if d != domain)
     return lambda: next(candidates)
 
 
