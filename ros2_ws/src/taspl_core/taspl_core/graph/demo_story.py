@@ -18,7 +18,7 @@ import shutil
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -176,12 +176,11 @@ def _run_side_by_side(
         ]
         try:
             done, _ = wait(futures, return_when=FIRST_EXCEPTION)
-            failed = [f.exception() for f in done if f.exception() is not None]
-            if failed:
+            failure = next((e for e in map(Future.exception, done) if e is not None), None)
+            if failure is not None:
                 stop.set()
-                return failed[0]
             wait(futures)
-            return None
+            return failure
         except BaseException as interrupted:  # Ctrl-C: stop every graph, then say so
             stop.set()
             wait(futures)

@@ -336,7 +336,6 @@ class Trainer:
     EPS = 1e-8
 
     def __init__(self, model: nn.Module, lr: float):
-        self.model = model
         self.lr = lr
         self.params = [p for p in model.parameters() if p.requires_grad]
         self.moments = [(torch.zeros_like(p), torch.zeros_like(p)) for p in self.params]
