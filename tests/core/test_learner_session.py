@@ -60,6 +60,22 @@ def test_a_fresh_correction_is_used_once_and_only_while_fresh() -> None:
     assert fresh.take(now=1.5) is None
 
 
+def test_a_keyboard_correction_applies_at_the_next_state_when_it_comes_a_little_late() -> None:
+    """Real time, the car at 5 Hz: a teacher answers state k a millisecond after it (the
+    learner has already acted on k), and state k+1 comes 10 ms late on a loaded machine.
+    The correction must apply there: it was lost when it went stale after one period."""
+    match = session.CorrectionMatch(session.LearnerSettings(control_rate=5.0))
+    assert match.state((0, 0), "state k", now=10.000) == ("state k", None)
+    assert match.correction((0, 0), "h", nonzero=True, now=10.001) is None
+    assert match.state((0, 200_000_000), "state k+1", now=10.210) == ("state k+1", "h")
+    assert match.state((0, 400_000_000), "state k+2", now=10.400) == ("state k+2", None)
+    with pytest.raises(ValueError, match="not longer than the control period"):
+        session.CorrectionMatch(session.LearnerSettings(control_rate=5.0, correction_max_age=0.2))
+    session.CorrectionMatch(  # waiting for the teacher's stamped correction, the age is unused
+        session.LearnerSettings(control_rate=5.0, correction_max_age=0.2, wait_for_teacher=True)
+    )
+
+
 def readers_of(by_topic: dict[str, list[str]]):
     """rclpy's get_subscriptions_info_by_topic, as far as missing_peers reads it."""
     return lambda topic: [SimpleNamespace(node_name=n) for n in by_topic.get(topic, [])]

@@ -6,5 +6,4 @@ learner:
     reset_service: /sim/reset
     # Lockstep: the oracle answers every state; waiting long only matters if it died.
     teacher_timeout: 5.0
-    correction_max_age: 0.2
     checkpoint_dir: checkpoints

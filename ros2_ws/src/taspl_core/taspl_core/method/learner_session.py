@@ -41,7 +41,11 @@ class LearnerSettings:
         False, "lockstep: start only once a recorder reads this node's topics (none is lost)"
     )
     teacher_timeout: float = setting(0.5, "seconds to wait for that Correction before acting")
-    correction_max_age: float = setting(0.2, "real time: seconds a correction stays fresh")
+    correction_max_age: float = setting(
+        0.3,
+        "real time: seconds a correction stays fresh; more than a control period (the car's"
+        " 0.2 s), as a teacher's correction, sent with one state, applies at the next",
+    )
     control_rate: float = setting(20.0, "Hz; sets the steps per episode")
     episode_seconds: float = setting(0.0, "episode length in seconds (0: the task's own)")
     max_episodes: int = setting(0, "stop the node after this many episodes (0: never)")
@@ -224,6 +228,13 @@ class CorrectionMatch:
     with wait_for_teacher), else the freshest nonzero one (FreshCorrection)."""
 
     def __init__(self, cfg: LearnerSettings) -> None:
+        period = 1.0 / cfg.control_rate
+        if not cfg.wait_for_teacher and cfg.correction_max_age <= period:
+            raise ValueError(
+                f"correction_max_age {cfg.correction_max_age} s is not longer than the control "
+                f"period ({period:g} s at control_rate {cfg.control_rate:g} Hz): a teacher's "
+                "correction, sent with one state, would be stale at the next, where it applies"
+            )
         self.wait = cfg.wait_for_teacher
         self.stamped = LockstepPairing()
         self.fresh = FreshCorrection(cfg.correction_max_age)
