@@ -123,7 +123,7 @@ def puck_paths(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1))  # off the paths
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
