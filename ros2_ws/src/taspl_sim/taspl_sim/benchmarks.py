@@ -12,7 +12,9 @@
 5. what taking one pose costs a subscriber process (the events executor, as
    the nodes spin): as rclpy's message object, and as bytes read with
    `pose_cdr.read_pose_stamped`, the tracker's way; and the bytes again in the
-   executor's C++ loop instead of one `spin_once` from Python a callback.
+   executor's C++ loop instead of one `spin_once` from Python a callback;
+6. a pose published and taken by two nodes in one process (one executor), both
+   sides, against a publish and a take in two processes.
 The sim and tracker run as real processes on a private ROS domain.
 """
 
@@ -283,6 +285,49 @@ def take_cost(messages: int) -> dict[str, float]:
     return {kind: sum(costs) / len(costs) for kind, costs in runs.items()}
 
 
+def one_process_cost(messages: int) -> float:
+    """CPU (us) of one packed pose published and taken (as bytes, read with pose_cdr) by two
+    nodes in one process on one events executor, both sides: what composing the graph's
+    nodes in one Python process would pay a pose, against a publish and a take in two."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.experimental import EventsExecutor
+
+    from taspl_sim.nodes.common import LOCKSTEP_QOS
+    from taspl_sim.nodes.pose_cdr import pose_stamped_packer, read_pose_stamped
+
+    with _ros_context(random.randint(150, 230)) as ctx:
+        publisher = rclpy.create_node("bench_publisher", context=ctx)
+        taker = rclpy.create_node("bench_taker", context=ctx)
+        pub = publisher.create_publisher(PoseStamped, "/bench/pose", LOCKSTEP_QOS)
+        taken = [0]
+
+        def take(data: bytes) -> None:
+            read_pose_stamped(data)
+            taken[0] += 1
+
+        taker.create_subscription(PoseStamped, "/bench/pose", take, LOCKSTEP_QOS, raw=True)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(publisher)
+        executor.add_node(taker)
+        pack = pose_stamped_packer("world")
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        t0 = time.process_time()
+        for i in range(messages):
+            pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
+            if i % 10 == 9:  # a burst of 10, then every one taken, as a lockstep chain waits
+                while taken[0] < i + 1 and time.monotonic() < deadline + 60:
+                    executor.spin_once(timeout_sec=0.01)
+        cost = (time.process_time() - t0) / messages * 1e6
+        for node in (publisher, taker):
+            node.destroy_node()
+    if taken[0] < messages:
+        raise RuntimeError(f"the taker took {taken[0]} of {messages} poses")
+    return cost
+
+
 def _period(task: str, raw: float) -> tuple[int, float]:
     """Messages the sim publishes per control period in lockstep (poses of every tracked body
     at the mocap rate, joint states, true state, clock) and that period's physics in us."""
@@ -343,6 +388,10 @@ def main() -> None:
     print(f"| as rclpy's message object | {cost['message']:.1f} |")
     print(f"| as bytes, read_pose_stamped (the tracker) | {cost['bytes']:.1f} |")
     print(f"| as bytes, the executor's own loop | {cost['bytes, own loop']:.1f} |")
+    two = subscribed + cost["bytes"]  # the last task's publish with the tracker subscribed
+    print("\n| a pose published and taken as bytes, both sides | CPU us |\n|---|---|")
+    print(f"| two processes (the publish with the tracker subscribed, plus the take) | {two:.1f} |")
+    print(f"| one process, two nodes on one executor | {one_process_cost(10 * args.ticks):.1f} |")
 
 
 if __name__ == "__main__":
