@@ -69,11 +69,13 @@ def test_a_keyboard_correction_applies_at_the_next_state_when_it_comes_a_little_
     assert match.correction((0, 0), "h", nonzero=True, now=10.001) is None
     assert match.state((0, 200_000_000), "state k+1", now=10.210) == ("state k+1", "h")
     assert match.state((0, 400_000_000), "state k+2", now=10.400) == ("state k+2", None)
-    with pytest.raises(ValueError, match="not longer than the control period"):
-        session.CorrectionMatch(session.LearnerSettings(control_rate=5.0, correction_max_age=0.2))
+    with pytest.raises(ValueError, match="correction_max_periods must be over 1"):
+        session.CorrectionMatch(session.LearnerSettings(correction_max_periods=1.0))
     session.CorrectionMatch(  # waiting for the teacher's stamped correction, the age is unused
-        session.LearnerSettings(control_rate=5.0, correction_max_age=0.2, wait_for_teacher=True)
+        session.LearnerSettings(correction_max_periods=1.0, wait_for_teacher=True)
     )
+    with pytest.raises(ValueError, match="control_rate must be positive"):
+        session.CorrectionMatch(session.LearnerSettings(control_rate=0.0))
 
 
 def readers_of(by_topic: dict[str, list[str]]):

@@ -314,13 +314,16 @@ def one_process_cost(messages: int) -> float:
         deadline = time.monotonic() + 30
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+        if pub.get_subscription_count() < 1:
+            raise RuntimeError("the taker did not subscribe within 30 s")
         t0 = time.process_time()
         for i in range(messages):
             pub.publish(pack(i, 0, (0.1, 0.2, 0.3), (1.0, 0.0, 0.0, 0.0)))
-            if i % 10 == 9:  # a burst of 10, then every one taken, as a lockstep chain waits
+            if i % 10 == 9 or i == messages - 1:  # a burst of 10, then all taken, as in lockstep
                 while taken[0] < i + 1 and time.monotonic() < deadline + 60:
                     executor.spin_once(timeout_sec=0.01)
         cost = (time.process_time() - t0) / messages * 1e6
+        executor.shutdown()
         for node in (publisher, taker):
             node.destroy_node()
     if taken[0] < messages:
@@ -376,22 +379,29 @@ def main() -> None:
         "their publishes (us) |"
     )
     print("|---|---|---|---|---|---|")
+    subscribed = {}
     for task in VARIANTS:
-        alone, subscribed = publish_cost(task, 20 * args.ticks)
+        alone, subscribed[task] = publish_cost(task, 20 * args.ticks)
         n, physics = _period(task, raw[task, "nominal"])
         print(
-            f"| {task} | {alone:.1f} | {subscribed:.1f} | {physics:.0f} | {n} "
-            f"| {n * subscribed:.0f} |"
+            f"| {task} | {alone:.1f} | {subscribed[task]:.1f} | {physics:.0f} | {n} "
+            f"| {n * subscribed[task]:.0f} |"
         )
     cost = take_cost(10 * args.ticks)
     print("\n| a pose taken by a subscriber | CPU us |\n|---|---|")
     print(f"| as rclpy's message object | {cost['message']:.1f} |")
     print(f"| as bytes, read_pose_stamped (the tracker) | {cost['bytes']:.1f} |")
     print(f"| as bytes, the executor's own loop | {cost['bytes, own loop']:.1f} |")
-    two = subscribed + cost["bytes"]  # the last task's publish with the tracker subscribed
+    two = subscribed["car_balance"] + cost["bytes"]  # publisher thread + taker process CPU
     print("\n| a pose published and taken as bytes, both sides | CPU us |\n|---|---|")
-    print(f"| two processes (the publish with the tracker subscribed, plus the take) | {two:.1f} |")
-    print(f"| one process, two nodes on one executor | {one_process_cost(10 * args.ticks):.1f} |")
+    print(
+        f"| two processes (the car's publish with the tracker subscribed, plus the take) | {two:.1f} |"
+    )
+    one = sorted(one_process_cost(10 * args.ticks) for _ in range(3))
+    print(
+        f"| one process, two nodes on one executor (median of 3; range) | {one[1]:.1f} "
+        f"({one[0]:.1f}-{one[2]:.1f}) |"
+    )
 
 
 if __name__ == "__main__":

@@ -41,10 +41,10 @@ class LearnerSettings:
         False, "lockstep: start only once a recorder reads this node's topics (none is lost)"
     )
     teacher_timeout: float = setting(0.5, "seconds to wait for that Correction before acting")
-    correction_max_age: float = setting(
-        0.3,
-        "real time: seconds a correction stays fresh; more than a control period (the car's"
-        " 0.2 s), as a teacher's correction, sent with one state, applies at the next",
+    correction_max_periods: float = setting(
+        1.5,
+        "without wait_for_teacher: control periods a correction stays fresh; over 1, as a "
+        "teacher's correction, sent with one state, applies at the next, which may come late",
     )
     control_rate: float = setting(20.0, "Hz; sets the steps per episode")
     episode_seconds: float = setting(0.0, "episode length in seconds (0: the task's own)")
@@ -228,16 +228,16 @@ class CorrectionMatch:
     with wait_for_teacher), else the freshest nonzero one (FreshCorrection)."""
 
     def __init__(self, cfg: LearnerSettings) -> None:
-        period = 1.0 / cfg.control_rate
-        if not cfg.wait_for_teacher and cfg.correction_max_age <= period:
+        if not cfg.control_rate > 0:
+            raise ValueError(f"control_rate must be positive (Hz), not {cfg.control_rate}")
+        if not cfg.wait_for_teacher and cfg.correction_max_periods <= 1:
             raise ValueError(
-                f"correction_max_age {cfg.correction_max_age} s is not longer than the control "
-                f"period ({period:g} s at control_rate {cfg.control_rate:g} Hz): a teacher's "
-                "correction, sent with one state, would be stale at the next, where it applies"
+                f"correction_max_periods must be over 1, not {cfg.correction_max_periods}: a "
+                "teacher's correction, sent with one state, applies at the next, a period later"
             )
         self.wait = cfg.wait_for_teacher
         self.stamped = LockstepPairing()
-        self.fresh = FreshCorrection(cfg.correction_max_age)
+        self.fresh = FreshCorrection(cfg.correction_max_periods / cfg.control_rate)
 
     def correction(
         self, stamp: tuple[int, int], correction: Any, nonzero: bool, now: float
