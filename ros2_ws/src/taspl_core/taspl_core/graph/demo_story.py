@@ -207,8 +207,8 @@ def run_phase(
     task_control_rate: float,
     env: dict[str, str],
     log: Callable[[str], None],
-    stop: threading.Event | None = None,
-    position: int = 0,
+    stop: threading.Event,
+    position: int,
 ) -> list[dict[str, str]]:
     """Run one phase to its end with a progress bar per episode (at line `position`);
     return its episodes. `stop` set ends the phase's graph and fails the phase."""
@@ -244,11 +244,10 @@ def run_phase(
         return False
 
     start = time.monotonic()
-    stopped = stop or threading.Event()
-    status = supervisor.wait(until=lambda: progress() or stopped.is_set(), poll_s=0.5)
+    status = supervisor.wait(until=lambda: progress() or stop.is_set(), poll_s=0.5)
     progress()
     bar.close()
-    if stopped.is_set():
+    if stop.is_set():
         raise RuntimeError(f"phase {phase.name} stopped")
     if status != 0:
         raise RuntimeError(f"phase {phase.name} failed (status {status})")
