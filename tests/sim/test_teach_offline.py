@@ -58,3 +58,31 @@ def test_an_unknown_reuse_variant_is_one_line_before_any_teaching(capsys) -> Non
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert "no variant 'bogus'" in err and "Traceback" not in err
+
+
+def test_an_episode_keeps_the_path_its_metric_judges_and_the_paths_are_drawn(
+    tmp_path: Path,
+) -> None:
+    from taspl_sim.tasks.object_pulling import REFERENCE, hausdorff
+
+    offline = _script()
+    run = offline.OfflineTeaching(
+        "object_pulling", 0, {"explore_steps": 40, "explore_fit_updates": 20}
+    )
+    run.start_evaluation()
+    result = run.run_episode("execute")
+    assert result.path.shape == result.tool.shape == (result.steps + 1, 2)
+    assert hausdorff(result.path, REFERENCE.points) == pytest.approx(result.metric)
+    # the string is at most its length from the puck: the tool's x, y are the tool's
+    assert np.all(np.linalg.norm(result.tool - result.path, axis=1) < 0.5)
+    assert np.ptp(result.tool, axis=0).max() > 0.0  # the tool moved
+    png = offline.draw_paths("object_pulling", 0, {"executed": result}, tmp_path / "figs")
+    assert png == tmp_path / "figs" / "paths_seed0.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_paths_of_another_task_are_one_line(capsys) -> None:
+    with pytest.raises(SystemExit) as stop:
+        _script().main(["--task", "car_balance", "--paths", "/tmp/x", "--seeds", "0"])
+    assert stop.value.code == 2
+    assert "--paths draws the puck's paths" in capsys.readouterr().err
