@@ -25,8 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from taspl_core.bench.cli import parse_agent_settings
-from taspl_core.bench.dynamics_change import WatchSpec, teach, watch
-from taspl_core.envs.gym_tasks import env_defaults
+from taspl_core.bench.dynamics_change import WatchSpec, check_executing_settings, teach, watch
 
 VARIANTS = {
     "taspl/CarBalance-v0": ["push", "pivot_moved"],
@@ -88,13 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="JSON lines of the rows")
     parser.add_argument(
         "--agent", nargs="+", default=[], metavar="KEY=VALUE",
-        help="settings of the executing agent (flat names, as the learner's parameters)",
+        help="settings of the executing agent (flat names, as the learner's parameters); "
+        "teaching uses the task's defaults, so not its IIDM or its models' shapes",
     )  # fmt: skip
     args = parser.parse_args(argv)
     variants = tuple(args.variant or VARIANTS[args.env])
     try:
         settings = parse_agent_settings(args.agent)
-        env_defaults(args.env, **settings)  # an unknown name or a bad value: one line now
+        check_executing_settings(args.env, settings)  # a bad name, value or shape: one line
     except ValueError as exc:
         parser.error(str(exc))
     agent = tuple(settings.items())

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from taspl_core.bench.dynamics_change import Stream, WatchSpec, watch
+from taspl_core.bench.dynamics_change import Stream, WatchSpec, check_executing_settings, watch
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
@@ -104,6 +104,21 @@ def test_bad_detector_settings_are_one_line() -> None:
         detector(change_clip=0.5)
     with pytest.raises(ValueError, match="settle_window is at least 1"):
         Settling(0, 0.05)
+
+
+def test_executing_settings_the_taught_models_cannot_run_are_refused_before_teaching() -> None:
+    """bench_dynamics_change teaches with the task's defaults; the executing agent may change
+    how it executes and detects, not the action space or the models' shapes."""
+    puck = "taspl/ObjectPulling-v0"
+    with pytest.raises(ValueError, match=r"^iidm: .*\(iidm=discrete\)"):
+        check_executing_settings(puck, {"iidm": "cem"})
+    with pytest.raises(ValueError, match=r"^fdm_ensemble, fdm_layers: .*fdm_ensemble=5"):
+        check_executing_settings(puck, {"fdm_ensemble": 1, "fdm_layers": [32, 32]})
+    with pytest.raises(ValueError, match="unknown setting"):
+        check_executing_settings(puck, {"bogus": 1})
+    # the same values as the defaults, and settings of execution and detection, run
+    check_executing_settings(puck, {"fdm_ensemble": 5, "change_still": 0.1, "stall_escape": 0.1})
+    check_executing_settings("taspl/CarBalance-v0", {"change_per_dim": False})
 
 
 def test_settling_waits_for_the_error_to_stop_falling() -> None:

@@ -45,6 +45,29 @@ class WatchSpec:
     (("reset_dynamics_on_relearn", False),); teaching always uses the defaults."""
 
 
+def check_executing_settings(env: str, settings: dict[str, object]) -> None:
+    """Refuse, before any teaching, executing settings the taught models cannot run with:
+    teaching uses the task's defaults, so the action space and the models' shapes must be
+    theirs (one line, not a mismatch deep in the first decision)."""
+    taught, executing = env_defaults(env), env_defaults(env, **settings)
+
+    def shape(cfg) -> dict[str, object]:
+        return {
+            "iidm": cfg.iidm,
+            "fdm_ensemble": cfg.fdm_ensemble,
+            "fdm_layers": cfg.fdm.layers,
+            "policy_layers": cfg.policy.layers,
+        }
+
+    differ = [k for k, v in shape(executing).items() if shape(taught)[k] != v]
+    if differ:
+        raise ValueError(
+            f"{', '.join(differ)}: the executing agent runs the models taught with {env}'s "
+            f"defaults ({', '.join(f'{k}={shape(taught)[k]}' for k in differ)}), so it "
+            "cannot change them; set only how it executes and detects"
+        )
+
+
 def teach(env: str, seed: int) -> tuple:
     """pi_o and f as `bench --algorithm piloting --fdm offline` teaches them at `seed`."""
     torch.set_num_threads(1)
