@@ -54,7 +54,8 @@ class EpisodeResult:
     metric: float
     success: bool
     path: np.ndarray
-    """(T + 1, 2): the task's own path (env's `_path`: the puck's x, y) at each state."""
+    """(T + 1, 2): the first two state dims at each state (the puck's x, y: the path its
+    Hausdorff distance judges)."""
     tool: np.ndarray
     """(T + 1, 2): the tool's x, y at each state."""
 
@@ -219,14 +220,14 @@ def main(argv: list[str] | None = None) -> None:
             f"{ticks} ticks, {1000 * teaching / ticks:.2f} CPU ms a tick, "
             f"{ticks / make_task(args.task).control_rate / teaching:.1f}x real time; "
         )
-        words, last, expert = evaluate(run, args.eval)
+        words, taught_last, expert = evaluate(run, args.eval)
         line += words
-        runs = {"taught": last, "expert via the taught f": expert}
+        runs = {"taught": taught_last, "expert via the taught f": expert}
         if args.reuse:
             words, last, expert = evaluate(reuse(run, args, overrides), args.eval)
             line += f"; {args.reuse}, 0 corrections: {words}"
-            runs = {"taught": runs["taught"], f"{args.reuse}, reused": last}
-            runs[f"expert via the {args.reuse} f"] = expert
+            reused = {f"{args.reuse}, reused": last, f"expert via the {args.reuse} f": expert}
+            runs = {"taught": taught_last, **reused}
         if args.paths:
             line += f"; {draw_paths(args.task, seed, runs, args.paths)}"
         print(f"{line}; {time.monotonic() - start:.0f} s")

@@ -27,6 +27,7 @@ import torch
 from taspl_core.bench.runner import ALGORITHMS, Context, RunSpec
 from taspl_core.envs.gym_tasks import TaskEnv, env_defaults
 from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.settings import AgentConfig
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,7 @@ def check_executing_settings(env: str, settings: dict[str, object]) -> None:
     theirs (one line, not a mismatch deep in the first decision)."""
     taught, executing = env_defaults(env), env_defaults(env, **settings)
 
-    def shape(cfg) -> dict[str, object]:
+    def shape(cfg: AgentConfig) -> dict[str, object]:
         return {
             "iidm": cfg.iidm,
             "fdm_ensemble": cfg.fdm_ensemble,
