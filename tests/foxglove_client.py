@@ -105,3 +105,11 @@ class FoxgloveClient:
             self._subs[sub_id] = topic
             subs.append({"id": sub_id, "channelId": self.channels[topic]["id"]})
         await self.send_json({"op": "subscribe", "subscriptions": subs})
+
+    async def flood(self, topic: str, ids: range) -> None:
+        """Subscribe to one topic under every id of `ids` in one message, as a careless client
+        might; its messages, if the server sends them, are kept under that topic."""
+        self._subs.update(dict.fromkeys(ids, topic))
+        channel = self.channels[topic]["id"]
+        subs = [{"id": i, "channelId": channel} for i in ids]
+        await self.send_json({"op": "subscribe", "subscriptions": subs})

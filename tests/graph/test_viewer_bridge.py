@@ -57,9 +57,7 @@ async def misbehave(url: str) -> None:
         await flood.wait_for_channels({"/taspl/state", "/taspl/desired"}, timeout=30)
         await flood.subscribe(["/taspl/desired"])
         await flood.receive_for(0.5)
-        state_id = flood.channels["/taspl/state"]["id"]
-        subs = [{"id": i, "channelId": state_id} for i in range(10, 5010)]
-        await flood.send_json({"op": "subscribe", "subscriptions": subs})
+        await flood.flood("/taspl/state", range(10, 5010))
         await flood.receive_for(1.0)
     for frame in BAD_INPUT:
         async with FoxgloveClient(url) as bad:

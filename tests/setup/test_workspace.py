@@ -42,19 +42,29 @@ def test_ament_python_layout(pkg: str) -> None:
 
 @pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
 def test_executables_land_in_lib_pkg(pkg: str) -> None:
-    helps = {}
-    for exe in _console_scripts(pkg):
-        path = INSTALL / pkg / "lib" / pkg / exe
-        assert path.is_file(), f"{exe} of {pkg} is not installed at {path}"
-        helps[exe] = subprocess.Popen(  # all at once: each is mostly its imports
+    paths = {exe: INSTALL / pkg / "lib" / pkg / exe for exe in _console_scripts(pkg)}
+    missing = [f"{exe} at {path}" for exe, path in paths.items() if not path.is_file()]
+    assert not missing, f"not installed by {pkg}: {missing}"
+    helps = {
+        exe: subprocess.Popen(  # all at once: each is mostly its imports
             ["bash", "-c", f"source {ROOT / 'env.sh'} && {path} --help"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
         )
-    for exe, help_run in helps.items():
-        _, err = help_run.communicate(timeout=120)
-        assert help_run.returncode == 0, f"{exe} --help failed:\n{err}"
+        for exe, path in paths.items()
+    }
+    failed = {}
+    for exe, help_run in helps.items():  # every run waited for (or killed) before judging
+        try:
+            _, err = help_run.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            help_run.kill()
+            _, err = help_run.communicate()
+            err = f"no answer in 120 s\n{err}"
+        if help_run.returncode != 0:
+            failed[exe] = err
+    assert not failed, "--help failed:\n" + "\n".join(f"{e}: {m}" for e, m in failed.items())
 
 
 OUTSIDE_PROGRAM = textwrap.dedent(
