@@ -50,7 +50,6 @@ def check_executing_settings(env: str, settings: dict[str, object]) -> None:
     """Refuse, before any teaching, executing settings the taught models cannot run with:
     teaching uses the task's defaults, so the action space and the models' shapes must be
     theirs (one line, not a mismatch deep in the first decision)."""
-    taught, executing = env_defaults(env), env_defaults(env, **settings)
 
     def shape(cfg: AgentConfig) -> dict[str, object]:
         return {
@@ -60,11 +59,12 @@ def check_executing_settings(env: str, settings: dict[str, object]) -> None:
             "policy_layers": cfg.policy.layers,
         }
 
-    differ = [k for k, v in shape(executing).items() if shape(taught)[k] != v]
+    taught, executing = shape(env_defaults(env)), shape(env_defaults(env, **settings))
+    differ = [k for k in taught if taught[k] != executing[k]]
     if differ:
         raise ValueError(
             f"{', '.join(differ)}: the executing agent runs the models taught with {env}'s "
-            f"defaults ({', '.join(f'{k}={shape(taught)[k]}' for k in differ)}), so it "
+            f"defaults ({', '.join(f'{k}={taught[k]}' for k in differ)}), so it "
             "cannot change them; set only how it executes and detects"
         )
 
