@@ -1,5 +1,6 @@
 """The agent's settings beyond the thesis's IIDM, each pinned on a case it must change:
-the look-ahead, the ensemble f and its uncertainty penalty, and n(s, o_des) (`steer`)."""
+the look-ahead, the ensemble f and its uncertainty penalty, n(s, o_des) (`steer`) and
+the agent's own w (`iidm_weights`)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ import pytest
 import torch
 
 from taspl_core.method import checkpoints
-from taspl_core.method.agent import PilotingAgent
+from taspl_core.method.agent import PilotingAgent, iidm_for
 from taspl_core.method.dynamics import new_fdm
 from taspl_core.method.iidm import IIDM, true_model
 from taspl_core.method.models import FdmEnsemble, ForwardModel, Trainer, fdm_loss
-from taspl_core.method.settings import AgentConfig
+from taspl_core.method.settings import AgentConfig, flat_settings, from_flat
 from taspl_core.method.task_spec import TaskSpec
 
 # A delayed toy: s = [x, v]; an action sets v, and x moves by the v of the step before.
@@ -74,6 +75,24 @@ def test_the_uncertainty_penalty_avoids_the_action_the_members_disagree_on() -> 
     # the target is where action 0 lands)
     assert IIDM(DELAYED, members)(s, np.array([0.7])) == 0
     assert IIDM(DELAYED, members, uncertainty=-1.0)(s, np.array([0.7])) == 1
+
+
+def test_the_agents_own_w_changes_the_choice_and_the_tasks_is_the_default() -> None:
+    # s = [0, 0], o_des = 1, n(s) = v = 0. Action 1 lands x on o_des but sets v to 1;
+    # action 2 lands x 0.1 short and leaves v. The task's w (1, 0) ignores v: action 1.
+    def outcomes(s: np.ndarray) -> np.ndarray:
+        return np.array([[0.0, 0.0], [1.0, 1.0], [0.9, 0.0]])
+
+    s, o_des = np.zeros(2), np.array([1.0])
+    assert iidm_for(DELAYED, outcomes, AgentConfig())(s, o_des) == 1
+    # as the learner's parameters and YAML give it: a list of numbers
+    cfg = from_flat(AgentConfig(), {"iidm_weights": [1, 1]})
+    assert cfg.iidm_weights == (1, 1)
+    assert iidm_for(DELAYED, outcomes, cfg)(s, o_des) == 2
+    assert dict((n, v) for n, v, _ in flat_settings(AgentConfig()))["iidm_weights"] == []
+    for bad in [(1.0,), (1.0, -0.5), (0.0, 0.0), (1.0, float("nan"))]:
+        with pytest.raises(ValueError, match="iidm_weights needs 2 non-negative values"):
+            iidm_for(DELAYED, outcomes, AgentConfig(iidm_weights=bad))
 
 
 def _ensemble(seed: int = 0) -> FdmEnsemble:
@@ -170,6 +189,27 @@ def test_an_ensemble_saved_as_separate_members_still_loads(tmp_path) -> None:
     np.testing.assert_array_equal(
         back.predict_all(s), np.stack([m.predict_all(s) for m in members])
     )
+
+
+def test_models_that_do_not_fit_the_agent_are_refused_on_adopt_and_nothing_changes() -> None:
+    # what the executing agent of bench_dynamics_change met as a matmul error a minute in
+    agent = PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0), AgentConfig(), seed=0)
+    policy, fdm, iidm = agent.policy, agent.fdm, agent.iidm
+    wider = PilotingAgent.create(
+        DELAYED, (1.0, 1.0), (1.0, 1.0), AgentConfig(fdm_ensemble=3), seed=1
+    )
+    other = dataclasses.replace(DELAYED, name="other", observed=(0, 1), e_o=(1.0, 1.0))
+    seeing_more = PilotingAgent.create(other, (1.0, 1.0), (1.0, 1.0), AgentConfig(), seed=2)
+    for models, told in (({"fdm": wider.fdm}, "fdm: an f of 3 member"),
+                         ({"policy": seeing_more.policy}, "policy: obs_dim is 2, this task needs 1"),
+                         ({"policy": wider.policy, "fdm": new_fdm(  # a good pi_o, a bad f
+                             dataclasses.replace(DELAYED, num_actions=4), (1.0, 1.0), (1.0, 1.0),
+                             AgentConfig())}, "fdm: num_actions is 4, this task needs 3")):  # fmt: skip
+        with pytest.raises(checkpoints.CheckpointError, match=told):
+            agent.adopt(**models)
+        assert agent.policy is policy and agent.fdm is fdm and agent.iidm is iidm
+    agent.adopt(wider.policy, PilotingAgent.create(DELAYED, (1.0, 1.0), (1.0, 1.0)).fdm)
+    assert agent.policy is wider.policy and agent.iidm is not iidm
 
 
 def test_an_f_of_another_size_is_refused_and_the_agents_models_kept(tmp_path) -> None:

@@ -96,13 +96,14 @@ def iidm_for(
     mode: str = "teach",
     rng: np.random.Generator | None = None,
 ) -> IIDM:
-    """The IIDM as the settings ask (search, null target, horizon, uncertainty weight in
+    """The IIDM as the settings ask (search, w, null target, horizon, uncertainty weight in
     `mode`), for the agent and for the algorithms that choose actions through f beside it
     (TIPS); `rng` draws the CEM's candidates."""
     if cfg.null_target not in ("state", "steer"):
         raise ValueError(f"null_target is 'state' or 'steer', not {cfg.null_target!r}")
     check_iidm(spec, cfg)
     common = {
+        "weights": iidm_weights(spec, cfg),
         "steer": cfg.null_target == "steer",
         "horizon": cfg.iidm_horizon,
         "uncertainty": uncertainty_weight(cfg, mode),
@@ -121,6 +122,20 @@ def iidm_for(
         std=cfg.cem_std,
         **common,
     )
+
+
+def iidm_weights(spec: TaskSpec, cfg: AgentConfig) -> np.ndarray:
+    """The IIDM's w: cfg.iidm_weights where set (one non-negative value per state dim, at
+    least one positive), else the task's."""
+    if not cfg.iidm_weights:
+        return np.asarray(spec.weights, dtype=np.float64)
+    w = np.asarray(cfg.iidm_weights, dtype=np.float64)
+    if w.shape != (spec.state_dim,) or not np.all(np.isfinite(w) & (w >= 0)) or not w.any():
+        raise ValueError(
+            f"iidm_weights needs {spec.state_dim} non-negative values, one at least positive, "
+            f"for {list(spec.state_names)}, not {list(cfg.iidm_weights)}"
+        )
+    return w
 
 
 def check_iidm(spec: TaskSpec, cfg: AgentConfig) -> None:
@@ -490,20 +505,10 @@ class PilotingAgent:
         a CheckpointError, the current models are kept."""
         self.learn()
         directory = Path(directory)
-        expected = {
-            "policy": {"obs_dim": self.spec.obs_dim},
-            "fdm": {
-                "state_dim": self.spec.state_dim,
-                "num_actions": self.spec.num_actions,
-                "action_dim": self.spec.action_dim,
-                # an f of another size would drop the IIDM's uncertainty weight unannounced
-                "members": self.cfg.fdm_ensemble,
-            },
-        }
         models, loaded = {}, []
         for kind, _, name in self._models(which):
             path = directory / name
-            model, _ = checkpoints.load(path, kind, self.spec.name, **expected[kind])
+            model, _ = checkpoints.load(path, kind, self.spec.name, **self._fits(kind))
             models[kind] = model
             loaded.append(path)
         self.adopt(models.get("policy"), models.get("fdm"))
@@ -511,7 +516,11 @@ class PilotingAgent:
 
     def adopt(self, policy: TaskPolicy | None = None, fdm: FDM | None = None) -> None:
         """Act with these models from now on (what `load` does once the files pass their
-        checks): a new f is fitted already, so it needs no initial phase."""
+        checks): a new f is fitted already, so it needs no initial phase. A model that does
+        not fit this task and these settings is a CheckpointError, and nothing changes."""
+        for kind, model in (("policy", policy), ("fdm", fdm)):
+            if model is not None:
+                checkpoints.check_fits(kind, checkpoints.model_meta(model), **self._fits(kind))
         if policy is not None:
             self.policy = policy
             self.policy_trainer = Trainer(policy, self.cfg.policy.lr)
@@ -522,6 +531,18 @@ class PilotingAgent:
                 self._switch(self.after_explore)
             elif self.detector is not None:
                 self.detector.restart()
+
+    def _fits(self, kind: str) -> dict[str, int]:
+        """The shape a `kind` model ('policy', 'fdm') must have to act in this agent."""
+        if kind == "policy":
+            return {"obs_dim": self.spec.obs_dim}
+        return {
+            "state_dim": self.spec.state_dim,
+            "num_actions": self.spec.num_actions,
+            "action_dim": self.spec.action_dim,
+            # an f of another size would drop the IIDM's uncertainty weight unannounced
+            "members": self.cfg.fdm_ensemble,
+        }
 
     def _models(self, which: str) -> list[tuple[str, object, str]]:
         choices = {

@@ -25,7 +25,8 @@ FORMAT = 1
 Model = TaskPolicy | ForwardModel | FdmEnsemble | StateActionPolicy
 
 
-def _meta(model: Model) -> dict:
+def model_meta(model: Model) -> dict:
+    """What a checkpoint of `model` records of its kind and shape (`check_fits` reads it)."""
     if isinstance(model, TaskPolicy):
         return {"kind": "policy", "obs_dim": model.obs_dim, "hidden": list(model.hidden)}
     if isinstance(model, ForwardModel | FdmEnsemble):
@@ -77,7 +78,7 @@ def save(path: str | Path, model: Model, task: str = "", state_names: tuple[str,
     refused before anything is written, and a failed write (a full disk) is one
     CheckpointError line with nothing left behind."""
     check_finite(path, model)
-    meta = _meta(model) | {"format": FORMAT, "task": task, "state_names": list(state_names)}
+    meta = model_meta(model) | {"format": FORMAT, "task": task, "state_names": list(state_names)}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     try:
         torch.save({"meta": meta, "state_dict": model.state_dict()}, path)
@@ -156,6 +157,28 @@ def _read(path: Path) -> dict:
     return blob
 
 
+def check_fits(source: str | Path, meta: dict, task: str | None = None, **expected: int) -> None:
+    """CheckpointError, naming `source`, where the model `meta` describes (a file's, or a
+    model's own: `model_meta`) does not fit: every keyword in `expected` (e.g. obs_dim=4,
+    members=5), the shapes first, as they say what the model is; then `task` (None: not
+    checked) and the number of members of an f."""
+    for key, value in expected.items():
+        found = meta.get(key, DEFAULT_META.get(key))
+        if key != "members" and found != value:
+            raise CheckpointError(f"{source}: {key} is {found}, this task needs {value}")
+    if task is not None and meta.get("task") != task:
+        raise CheckpointError(f"{source}: trained for task {meta.get('task')!r}, not {task!r}")
+    if meta.get("kind") == "fdm":
+        found = meta.get("members", DEFAULT_META["members"])
+        if not _whole_at_least_one(found):
+            raise CheckpointError(f"{source}: an f of {found} members; refused")
+        if "members" in expected and found != expected["members"]:
+            raise CheckpointError(
+                f"{source}: an f of {found} member(s), the agent is set for"
+                f" fdm_ensemble={expected['members']} (set fdm_ensemble={found} to use this f)"
+            )
+
+
 def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model, dict]:
     """Rebuild a `kind` model ('policy', 'fdm', 'state_action_policy') of `task` from `path`.
 
@@ -169,21 +192,7 @@ def load(path: str | Path, kind: str, task: str, **expected: int) -> tuple[Model
         raise CheckpointError(f"{path}: checkpoint format {meta.get('format')}, expected {FORMAT}")
     if meta.get("kind") != kind:
         raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} model, expected {kind!r}")
-    for key, value in expected.items():  # the shapes first: they say what the file is
-        found = meta.get(key, DEFAULT_META.get(key))
-        if key != "members" and found != value:
-            raise CheckpointError(f"{path}: {key} is {found}, this task needs {value}")
-    if meta.get("task") != task:
-        raise CheckpointError(f"{path}: trained for task {meta.get('task')!r}, not {task!r}")
-    if kind == "fdm":
-        found = meta.get("members", DEFAULT_META["members"])
-        if not _whole_at_least_one(found):
-            raise CheckpointError(f"{path}: an f of {found} members; refused")
-        if "members" in expected and found != expected["members"]:
-            raise CheckpointError(
-                f"{path}: an f of {found} member(s), the agent is set for"
-                f" fdm_ensemble={expected['members']} (set fdm_ensemble={found} to use this f)"
-            )
+    check_fits(path, meta, task, **expected)
     if bad := _non_finite(state):
         raise CheckpointError(f"{path}: {bad} holds non-finite values; refused")
     model: Model

@@ -68,6 +68,11 @@ class AgentConfig:
     cem_std: float = setting(
         0.5, "CEM: the first round's spread about the last decision, in half-widths of the box"
     )
+    iidm_weights: tuple[float, ...] = setting(
+        (),
+        "the IIDM's w, one weight per state dim; empty: the task's own (TaskSpec.weights, "
+        "the thesis's), which the expert and the oracle keep",
+    )
     iidm_horizon: int = setting(
         1, "control periods the IIDM holds each action through f before it scores the outcome"
     )
@@ -181,8 +186,8 @@ def as_type_of(current: Any, value: Any, name: str) -> Any:
     if value is None:  # rclpy's reading of `:=[]`
         raise ValueError(f"{name} has no value")
     if isinstance(current, tuple | list):
-        if not current:  # no element to take the type from
-            return value
+        if not current:  # no element to take the type from: a tuple of what was given
+            return type(current)(value if isinstance(value, list | tuple) else [value])
         kind = type(current[0])
         values = value if isinstance(value, list | tuple) else [value]
         return type(current)(as_type_of(kind(), v, name) for v in values)
