@@ -7,11 +7,11 @@ untaught pi_o asks to stay). For scale: the closed-form expert acting
 through the true dynamics reaches 0.090 m (0.25 m string),
 docs/robot-world.md. The run is repeatable on one kind of CPU (fixed seeds,
 lockstep; floating point differs between CPUs). With the puck's learner
-settings (steer, look-ahead 2, an ensemble of five f's, the relearn bonus)
-and TEACH_EPISODES of teaching (3 of exploration among them, about the
-bench's 4000 teaching steps), seed 0 gives 0.047 m on the Intel VM; with 9
-episodes it gave 0.259 m, the f of that shorter run not yet knowing one bend
-(docs/benchmarks.md, "The puck in the graph").
+settings (steer, look-ahead 2, an ensemble of five f's, the relearn bonus,
+the IIDM's own w) and TEACH_EPISODES of teaching (3 of exploration among
+them, about the bench's 4000 teaching steps), seed 0's taught puck reaches
+the goal in 10 of the 12 episodes on the AMD VM (docs/benchmarks.md, "The
+demo" and "The puck in the graph").
 
 With the 0.40 m string the same pi_o, frozen, with f learned afresh in that
 world (2000 exploration steps, then online while pi_o acts) and no

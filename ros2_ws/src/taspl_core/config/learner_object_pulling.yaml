@@ -15,6 +15,14 @@ learner:
     # ensemble of five f's and, while f relearns, seeks the actions they disagree on.
     null_target: steer
     iidm_horizon: 2
+    # The IIDM's w on [x_p, y_p, d, phi] (the task's, the expert's and the oracle's stay
+    # (1, 1, 0.3, 0.01)): a slack string pulls nothing, so 1 cm of slack weighs as much
+    # as 1 cm of the puck's position, and a whole radian of bearing as 5 cm. With the
+    # task's w the tool swung the string round against a workspace bound while it hung
+    # slack, and f, never seeing that pull, never learned it (benchmarks.md, "The IIDM's
+    # weights on the puck"): within 0.12 m in 27 of 30 seeds taught and 27 of 30 reused
+    # (with the task's w 22 and 15).
+    iidm_weights: [1.0, 1.0, 1.0, 0.05]
     fdm_ensemble: 5
     disagreement_bonus: 1.0
     # f's error on the puck comes in bursts of a few ticks as the string goes taut: the
