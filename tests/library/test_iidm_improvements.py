@@ -87,7 +87,9 @@ def test_the_agents_own_w_changes_the_choice_and_the_tasks_is_the_default() -> N
     assert iidm_for(DELAYED, outcomes, AgentConfig())(s, o_des) == 1
     # as the learner's parameters and YAML give it: a list of numbers
     cfg = from_flat(AgentConfig(), {"iidm_weights": [1, 1]})
-    assert cfg.iidm_weights == (1, 1)
+    assert cfg.iidm_weights == (1.0, 1.0) and isinstance(cfg.iidm_weights[0], float)
+    with pytest.raises(ValueError, match="iidm_weights is a number, not 'a'"):
+        from_flat(AgentConfig(), {"iidm_weights": ["a", 1]})
     assert iidm_for(DELAYED, outcomes, cfg)(s, o_des) == 2
     assert dict((n, v) for n, v, _ in flat_settings(AgentConfig()))["iidm_weights"] == []
     for bad in [(1.0,), (1.0, -0.5), (0.0, 0.0), (1.0, float("nan"))]:

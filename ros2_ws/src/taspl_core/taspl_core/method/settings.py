@@ -186,9 +186,8 @@ def as_type_of(current: Any, value: Any, name: str) -> Any:
     if value is None:  # rclpy's reading of `:=[]`
         raise ValueError(f"{name} has no value")
     if isinstance(current, tuple | list):
-        if not current:  # no element to take the type from: a tuple of what was given
-            return type(current)(value if isinstance(value, list | tuple) else [value])
-        kind = type(current[0])
+        # no element to take the type from: numbers, as every list setting holds
+        kind = type(current[0]) if current else float
         values = value if isinstance(value, list | tuple) else [value]
         return type(current)(as_type_of(kind(), v, name) for v in values)
     if isinstance(value, list | tuple):
