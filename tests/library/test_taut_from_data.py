@@ -2,7 +2,9 @@
 far as the agent has seen it go, and one probe further while f relearns, so a string
 lengthened unannounced is found by pulling until it is taut again; before that, and with
 the setting off, n(s)'s reach is the target. A value counts once held over two states, so
-one outlier of the tracker's does not set it."""
+one outlier of the tracker's does not set it. With taut_probe_still, an executing agent whose
+puck has stood still that many ticks probes past the largest seen too, before any
+relearning: a string lengthened under a tool held at the old reach shows only so."""
 
 from __future__ import annotations
 
@@ -16,9 +18,9 @@ S = np.array([0.55, 0.0, 0.20, 0.0])  # the puck, the tool 0.20 m from it
 O_DES = S[:2] + np.array([0.02, 0.0])
 
 
-def _agent(on: bool):
+def _agent(on: bool, **settings):
     overrides = {"taut_from_data": on, "explore_steps": 0, "detect_dynamics_change": False}
-    return learner_agent("object_pulling", overrides=overrides, mode="execute")
+    return learner_agent("object_pulling", overrides=overrides | settings, mode="execute")
 
 
 def _see(agent, *distances: float) -> None:
@@ -100,7 +102,60 @@ def test_evaluation_aims_without_the_probe() -> None:
     assert [float(f[0]) for f in floors] == pytest.approx([0.40, 0.40 + agent.cfg.taut_probe])
 
 
+def test_a_still_puck_in_execute_is_probed_past_the_reach_seen_and_a_moving_one_is_not() -> None:
+    agent, _ = _agent(True, taut_probe_still=3)
+    probe = agent.cfg.taut_probe
+    floors = []
+    chooser = agent.iidm
+    agent.iidm = lambda s, o_des, weight=None, *, floor=None, **kw: (
+        floors.append(None if floor is None else float(floor[0]))
+        or chooser(s, o_des, weight, floor=floor, **kw)
+    )
+
+    def tick(puck_x: float, d: float) -> None:
+        s = np.array([puck_x, 0.0, d, 0.0])
+        agent.act(s)
+        agent.observe(s)
+
+    for d in (0.21, 0.21, 0.21, 0.22):  # the tool moves, the puck stays: 3 still ticks
+        tick(S[0], d)
+    assert floors == [None, None, None, pytest.approx(0.21 + probe)]  # the largest held + probe
+    tick(S[0] + 0.002, 0.22)  # the puck moved a step: no probe
+    assert floors[-1] is None
+    agent.end_episode()  # a reset starts the count again
+    tick(S[0], 0.22)
+    assert floors[-1] is None
+    assert agent.taut_floor("execute") is None  # the target as without it, unless still
+    agent.set_mode("teach")  # a teacher is there: taught and executed as without the setting
+    for _ in range(5):
+        tick(S[0], 0.22)
+    assert floors[-1] is None
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_evaluation_watches_its_own_still_puck(on: bool) -> None:
+    """The probe is its own setting: without taut_from_data it probes a still puck, and the
+    largest seen is no floor once f relearns."""
+    agent, task = _agent(on, taut_probe_still=2)
+    _see(agent, 0.30, 0.30)
+    floors = []
+    chooser = agent.iidm
+    agent.iidm = lambda s, o_des, weight=None, *, floor=None: (
+        floors.append(None if floor is None else float(floor[0]))
+        or chooser(s, o_des, weight, floor=floor)
+    )
+    for _ in range(3):
+        agent.decide(S)
+    assert floors == [None, None, pytest.approx(0.30 + agent.cfg.taut_probe)]
+    agent.iidm = chooser
+    agent.set_mode("relearn_dynamics")
+    agent.set_mode("execute")
+    assert _aim(agent) == pytest.approx(0.30 if on else task.geometry.reach)
+
+
 def test_bad_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="taut_probe_still is at least 0"):
+        _agent(True, taut_probe_still=-1)
     with pytest.raises(ValueError, match="taut_probe"):
         learner_agent("object_pulling", overrides={"taut_probe": -0.01}, mode="execute")
     _, task = _agent(True)

@@ -43,3 +43,10 @@ learner:
     # the puck, and 1.5 cm further while f relearns: a string lengthened unannounced is
     # found by pulling until it is taut again (benchmarks.md, "Noticing changed dynamics").
     taut_from_data: true
+    # And while executing, after 2 s of a puck that does not move, 1.5 cm further than seen
+    # too: a string lengthened under a tool held at the old reach hangs slack, and f's error
+    # shows it only once the tool pulls past that reach; in the taught world the probe takes
+    # up a slack string. 10 seeds (benchmarks.md, "Noticing changed dynamics"): found within
+    # 10 s in 8 (6 without), no false alarm in 5.2 h (1); 30 seeds ("A still puck"): taught
+    # within 0.12 m in all 30 (27).
+    taut_probe_still: 40

@@ -47,7 +47,7 @@ from taspl_core.method.dynamics import Dynamics, new_fdm
 from taspl_core.method.iidm import IIDM, Action, ActionsModel, CemIIDM, CemSearch
 from taspl_core.method.models import FDM, TaskPolicy, Trainer, policy_loss
 from taspl_core.method.settings import AgentConfig
-from taspl_core.method.stalls import StallGuard, stood_still
+from taspl_core.method.stalls import StallGuard, StillWatch, stood_still
 from taspl_core.method.task_spec import TaskSpec
 
 MODES = ("explore", "teach", "execute", "relearn_dynamics")
@@ -183,11 +183,15 @@ class PilotingAgent:
         for name in ("change_still", "stall_escape"):
             if not (math.isfinite(getattr(cfg, name)) and getattr(cfg, name) >= 0):
                 raise ValueError(f"{name} is at least 0 steps, not {getattr(cfg, name)}")
+        if cfg.taut_probe_still < 0:
+            raise ValueError(f"taut_probe_still is at least 0 ticks, not {cfg.taut_probe_still}")
         if cfg.stall_escape and cfg.continuous_actions:
             raise ValueError("stall_escape is for the discrete IIDM: set it 0 with iidm 'cem'")
         self._stalls = StallGuard(spec, cfg.stall_escape)
         self._evaluation_stalls = StallGuard(spec, cfg.stall_escape)
         """cfg.stall_escape: the agent's own decisions, and the evaluation's (decide)."""
+        self._still, self._evaluation_still = StillWatch(spec), StillWatch(spec)
+        """cfg.taut_probe_still: the same two streams."""
         if cfg.continuous_actions:
             acting, evaluating = rng.integers(2**63, size=2)
             self._search_rng = np.random.default_rng(acting)
@@ -240,20 +244,29 @@ class PilotingAgent:
     def _new_iidm(self) -> IIDM:
         return iidm_for(self.spec, self.dynamics.model, self.cfg, self.mode, self._search_rng)
 
-    def taut_floor(self, mode: str) -> np.ndarray | None:
+    def taut_floor(self, mode: str, still: int = 0) -> np.ndarray | None:
         """The IIDM's floor for the taut dims in `mode` once f has relearned: the largest
         seen, probed past while f relearns (a string longer than any pull seen hangs slack
-        until the tool goes further). It only rises: a string shortened after a longer one
-        was seen keeps aiming at the longer one's reach."""
+        until the tool goes further), and in execute after `still` ticks of a still puck
+        (cfg.taut_probe_still, whether or not f has relearned). It only rises: a string
+        shortened after a longer one was seen keeps aiming at the longer one's reach."""
         check_mode(mode)
-        if self._taut_seen is None or not self._taut_on:
+        wait = self.cfg.taut_probe_still
+        stalled = bool(wait) and mode == "execute" and still >= wait
+        relearned = self._taut_on and self.cfg.taut_from_data
+        if self._taut_seen is None or not (relearned or stalled):
             return None
-        probe = self.cfg.taut_probe if mode == "relearn_dynamics" else 0.0
+        probe = self.cfg.taut_probe if mode == "relearn_dynamics" or stalled else 0.0
         return self._taut_seen + probe
 
+    def _still_for(self, watch: StillWatch, s: np.ndarray) -> int:
+        """The ticks the puck has stood still up to `s` in `watch`'s stream (0: not watched)."""
+        return watch.see(s, self._steps()) if self.cfg.taut_probe_still else 0
+
     def _see_taut(self, s: np.ndarray) -> None:
-        """Hold the taut dims of `s` with the last state's (cfg.taut_from_data)."""
-        if not (self.cfg.taut_from_data and self.spec.taut_dims):
+        """Hold the taut dims of `s` with the last state's (cfg.taut_from_data or
+        cfg.taut_probe_still)."""
+        if not ((self.cfg.taut_from_data or self.cfg.taut_probe_still) and self.spec.taut_dims):
             return
         value, last = s[list(self.spec.taut_dims)], self._taut_last
         if not np.all(np.isfinite(value)):  # a lost track holds nothing
@@ -333,9 +346,11 @@ class PilotingAgent:
     def decide(self, s: np.ndarray) -> Action:
         """The action pi_o and the IIDM choose for `s`, changing nothing (evaluation): as
         execute would choose it, without the bonus and the taut probe with which
-        relearn_dynamics explores (a CEM search: from the evaluation's own draws and warm start)."""
+        relearn_dynamics explores, probing a still puck as execute does (its own count;
+        a CEM search: from the evaluation's own draws and warm start)."""
         o_des = self.policy.predict(s[self.observed])
-        weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute")
+        still = self._still_for(self._evaluation_still, s)
+        weight, floor = uncertainty_weight(self.cfg, "execute"), self.taut_floor("execute", still)
         if self._evaluation is None:
             action = self._choose(s, o_des, self._evaluation_stalls, weight, floor=floor)
             if self._evaluation_stalls.tolerance:
@@ -359,7 +374,8 @@ class PilotingAgent:
         """What the agent would do in `s`, for a teacher that judges the action before it
         corrects (TIPS-style oracles); pass it to act() with the correction."""
         o_des = self.policy.predict(np.asarray(s)[self.observed])
-        action = self._choose(s, o_des, self._stalls, floor=self.taut_floor(self.mode))
+        floor = self.taut_floor(self.mode, self._still.ticks)
+        action = self._choose(s, o_des, self._stalls, floor=floor)
         return Decision(action, o_des)
 
     def act(
@@ -369,6 +385,7 @@ class PilotingAgent:
         self.learn()
         s = np.asarray(s, dtype=np.float64)
         o = s[self.observed]
+        self._still_for(self._still, s)
         corrected = False
         if self.mode == "explore":
             action, o_des = self.dynamics.random_action(s), o.copy()
@@ -457,6 +474,7 @@ class PilotingAgent:
         """The next state is a reset, not the outcome of the last action (nor held with it)."""
         self._prev = self._taut_last = None
         self._stalls.forget()
+        self._still.forget()
 
     def learn(self) -> None:
         """The pi_o updates owed by the last act(): the immediate update on its

@@ -101,6 +101,13 @@ class AgentConfig:
     taut_probe: float = setting(
         0.015, "how far past the largest seen a taut dim aims while f relearns (m: one long step)"
     )
+    taut_probe_still: int = setting(
+        0,
+        "in execute, after this many ticks of a still puck (the task's observed dims) the IIDM "
+        "aims the taut dims taut_probe past the largest seen (0: off): a "
+        "string lengthened under a tool held at the old reach hangs slack, and only a pull "
+        "past that reach shows it",
+    )
     detect_dynamics_change: bool = setting(
         True,
         "in execute, watch f's one-step error and relearn f unasked when it rises, pi_o kept "

@@ -6,6 +6,8 @@ argmin then picks the same action from the same state for good. Two settings
 use the test: the change detector skips such ticks (`change_still`: they
 repeat one observation), and `StallGuard` (`stall_escape`) keeps the IIDM from
 repeating, from the state it stood still in, the action that left it there.
+`StillWatch` counts the ticks the task's observed dims alone have stood still
+(the puck, while the tool moves about it): `taut_probe_still`.
 """
 
 from __future__ import annotations
@@ -50,3 +52,36 @@ class StallGuard:
     def forget(self) -> None:
         """An episode ended: the next state is a reset, not the outcome of the last action."""
         self._last = None
+
+
+STILL_STEPS = 0.5
+"""The observed dims stand still while each stays within half its step of where it was: a
+pulled puck moves a step or more a tick, a resting one not at all."""
+
+
+@dataclass
+class StillWatch:
+    """How many ticks in a row the task's observed dims (the puck) have stood still, whatever
+    the tool did: a string hanging slack pulls nothing, though f may say it does
+    (`taut_probe_still`). One per stream of decisions, as StallGuard."""
+
+    spec: TaskSpec
+    ticks: int = 0
+    _anchor: np.ndarray | None = None
+
+    def see(self, s: np.ndarray, delta_scale: np.ndarray | None) -> int:
+        """Count `s` (states compared in steps of `delta_scale`; None: no learned f, no
+        count); the ticks the observed dims have stood still up to it."""
+        s = np.asarray(s, dtype=np.float64)
+        observed = list(self.spec.observed)
+        if self._anchor is not None and delta_scale is not None:
+            moved = np.abs(self.spec.unwrap_next(self._anchor, s) - self._anchor)[observed]
+            if np.all(moved <= STILL_STEPS * delta_scale[observed]):
+                self.ticks += 1
+                return self.ticks
+        self._anchor, self.ticks = s.copy(), 0
+        return 0
+
+    def forget(self) -> None:
+        """An episode ended: the next state is a reset."""
+        self._anchor, self.ticks = None, 0
