@@ -73,10 +73,10 @@ class StillWatch:
         """Count `s` (states compared in steps of `delta_scale`; None: no learned f, no
         count); the ticks the observed dims have stood still up to it."""
         s = np.asarray(s, dtype=np.float64)
-        observed = list(self.spec.observed)
         if self._anchor is not None and delta_scale is not None:
-            moved = np.abs(self.spec.unwrap_next(self._anchor, s) - self._anchor)[observed]
-            if np.all(moved <= STILL_STEPS * delta_scale[observed]):
+            o = list(self.spec.observed)
+            moved_to = self.spec.unwrap_next(self._anchor, s)
+            if stood_still(self._anchor[o], moved_to[o], delta_scale[o], STILL_STEPS):
                 self.ticks += 1
                 return self.ticks
         self._anchor, self.ticks = s.copy(), 0
