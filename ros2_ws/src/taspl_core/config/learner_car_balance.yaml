@@ -9,12 +9,19 @@ learner:
     explore_fit_updates: 5000  # as many f updates as when f also learned during exploration
     fdm_layers: [64, 64]
     fdm_online_updates: 10  # every T = 10 transitions: one f update per transition
+    # pi_o: 20 batch updates every T = 10 taught steps, not the thesis's 5. A taught car
+    # episode ends once the car is centred, so the graph's 14 episodes teach for 100-260 ticks
+    # (30-70 corrections): with 5, pi_o stays underfit near the centre and 2 of seeds 0-9 and
+    # 3 of 10-19 fail starts (teach_offline); with 20 every start of all 20 seeds is
+    # centred (benchmarks.md, "The car in one process").
+    policy_batch_updates: 20
     # The change detector (benchmarks.md, "Noticing changed dynamics", 10 seeds): f errs
     # on x about five times more than on theta, so each dim's error is taken in units of its own
     # baseline size (a moved pivot shows on theta); a tick's evidence is capped at 6 sds,
     # so the push's first few wild ticks are enough; and 30 of evidence, not 20, so a run
-    # of starts the warm-up did not see raises no alarm: 0 false alarms in 5.3 h, push
-    # found within 1.6 s and the moved pivot within 6.2 s in every seed.
+    # of starts the warm-up did not see raises no alarm. With pi_o taught as above: push
+    # found within 2.4 s and the moved pivot within 6.2 s in every seed, 1 false alarm in
+    # 5.3 h (seed 9; 0 with the thesis's 5 pi_o updates).
     change_per_dim: true
     change_clip: 6.0
     change_threshold: 30.0
