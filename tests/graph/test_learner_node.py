@@ -257,14 +257,24 @@ PINNED_ACTIONS = [
     4,
     3,
     3,
-    3,
+    0,
     4,
     1,
     4,
-    0,
+    4,
     3,
+    0,
+    4,
+    3,
+    4,
+    4,
+    1,
+    2,
+    3,
+    3,
+    3,
+    4,
 ]
-PINNED_ACTIONS += [0, 4, 3, 4, 4, 1, 2, 3, 3, 0, 4]
 """The learner's actions on _pinned_ticks() (seed 0, the car YAML): the agent's code pins them."""
 
 

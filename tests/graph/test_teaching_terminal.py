@@ -137,7 +137,9 @@ def test_a_person_sees_each_correction_land_and_steers_the_session(
             tmux.keys("p")
             tmux.wait_bottom("| pause: paused")
             assert "(paused)" in tmux.bottom()
-            graph.wait_until(lambda: statuses[-1].paused, 10, "LearnerStatus.paused")
+            graph.wait_until(
+                lambda: bool(statuses) and statuses[-1].paused, 10, "LearnerStatus.paused"
+            )
             held = statuses[-1].step
             time.sleep(4 * CAR_PERIOD_S)
             assert statuses[-1].step == held  # the learner acts on nothing while paused
