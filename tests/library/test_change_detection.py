@@ -95,6 +95,27 @@ def test_in_steps_x_is_the_log_error_of_the_residual_bit_for_bit() -> None:
         d.update(0.5)  # a scalar x, as update() once took, is refused
 
 
+def test_a_taut_dim_held_past_the_warmups_largest_is_a_change_at_once() -> None:
+    """The puck's string: d never exceeds its reach, so d held more than change_taut_margin
+    past the warm-up's largest shows a longer string on that tick, while f's error (here
+    the same every tick) says nothing; within the margin, or with the margin 0, it is not."""
+    taut = [np.array([v]) for v in np.linspace(0.20, 0.25, 200)]
+    for margin, found in ((0.015, 1), (0.0, None)):
+        d = detector(change_taut_margin=margin)
+        for v in taut:
+            d.update(residual_of(-5.0), v)
+        assert d.armed and not d.update(residual_of(-5.0), None)  # nothing held: no test
+        after = [d.update(residual_of(-5.0), np.array([v])) for v in (0.26, 0.27, 0.40)]
+        assert (after.index(True) if any(after) else None) == found
+        assert d.statistic == 0.0  # f's error alone saw no change
+    assert d.beyond is None and d.taut_max is None  # not watched with the margin 0
+    d = detector(change_taut_margin=0.015)
+    for v in taut:
+        d.update(residual_of(-5.0), v)
+    assert d.update(residual_of(-5.0), np.array([0.40]))
+    assert d.beyond.tolist() == [0.40] and d.taut_max.tolist() == [0.25]
+
+
 def test_bad_detector_settings_are_one_line() -> None:
     with pytest.raises(ValueError, match="change_warmup is at least 10"):
         detector(change_warmup=3)
@@ -102,6 +123,9 @@ def test_bad_detector_settings_are_one_line() -> None:
         detector(change_threshold=0.0)
     with pytest.raises(ValueError, match="change_clip must exceed change_drift"):
         detector(change_clip=0.5)
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(ValueError, match="change_taut_margin is at least 0"):
+            detector(change_taut_margin=bad)
     with pytest.raises(ValueError, match="settle_window is at least 1"):
         Settling(0, 0.05)
 

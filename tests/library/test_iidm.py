@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 
 from taspl_core.envs.gym_tasks import TaskEnv
+from taspl_core.method.agent import iidm_for
 from taspl_core.method.iidm import IIDM, fixed_prior, keep_unobserved, true_model
 from taspl_core.method.models import ForwardModel
+from taspl_core.method.settings import AgentConfig
 from taspl_core.method.task_spec import TaskSpec
 
 # A 2-D toy task: o = position, u = "effort"; next state = s + EFFECT[a].
@@ -89,3 +93,21 @@ def test_numpy_forward_matches_torch_and_scores_all_actions_at_once():
     with torch.no_grad():
         ref = fdm(torch.tensor(np.repeat(s[None], 3, 0), dtype=torch.float32), torch.arange(3))
     np.testing.assert_allclose(fdm.predict_all(s), ref.numpy(), rtol=1e-5, atol=1e-6)
+
+
+def test_the_argmin_is_over_the_actions_the_task_says_the_robot_can_take():
+    """iidm_feasible: from s, action 3 (the closest to o_des) is one the robot cannot take
+    (as the puck's tool step into the workspace's edge); the IIDM takes the next best."""
+    spec = dataclasses.replace(
+        TOY,
+        null_prior=keep_unobserved(TOY),
+        feasible=lambda s: np.array([True, True, True, s[0] < 0.5]),
+    )
+    s, o_des = np.array([1.0, 0.0]), np.array([-100.0])
+    assert IIDM(spec, toy_model)(s, o_des) == 3  # off: every action
+    assert IIDM(spec, toy_model, feasible=True)(s, o_des) == 2
+    assert IIDM(spec, toy_model, feasible=True)(-s, o_des) == 3  # where it can
+    assert iidm_for(spec, toy_model, AgentConfig(iidm_feasible=True))(s, o_des) == 2
+    assert iidm_for(spec, toy_model, AgentConfig())(s, o_des) == 3
+    with pytest.raises(ValueError, match="toy does not say which actions are feasible"):
+        IIDM(TOY, toy_model, null_prior=keep_unobserved(TOY), feasible=True)

@@ -153,6 +153,22 @@ def test_the_evaluation_watches_its_own_still_puck(on: bool) -> None:
     assert _aim(agent) == pytest.approx(0.30 if on else task.geometry.reach)
 
 
+def test_a_string_seen_longer_than_in_the_warmup_is_a_change_the_agent_says_so() -> None:
+    """change_taut_margin (the puck's YAML: 1.5 cm): executing, the tool held 3 cm further
+    from the puck than the detector's warm-up ever saw it: the string is longer, so f is
+    relearned at once, pi_o kept, and the notice says what was seen."""
+    agent, task = _agent(False, detect_dynamics_change=True, change_warmup=10)
+    reach = task.geometry.reach
+    _see(agent, *[reach] * 12)
+    assert agent.detector.armed and agent.detector.taut_max.tolist() == [reach]
+    _see(agent, reach + 0.01, reach + 0.01)  # within the margin: no change
+    assert agent.changes_detected == 0 and agent.mode == "execute"
+    _see(agent, reach + 0.03, reach + 0.03)
+    assert agent.changes_detected == 1 and agent.mode == "relearn_dynamics"
+    said = f"d held at [{reach + 0.03:.3f}], more than 0.015 past the largest before "
+    assert f"{said}([{reach:.3f}])" in agent.notice
+
+
 def test_bad_settings_are_refused() -> None:
     with pytest.raises(ValueError, match="taut_probe_still is at least 0"):
         _agent(True, taut_probe_still=-1)

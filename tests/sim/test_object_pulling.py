@@ -3,6 +3,8 @@ and the long string needs a different tool path for the same puck path."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -92,3 +94,36 @@ def test_null_prior_is_the_taut_string_and_the_current_angle() -> None:
         task.spec.null_prior(s), [[task.geometry.reach, 1.2], [task.geometry.reach, -2.0]]
     )
     assert task.geometry.reach == pytest.approx(np.sqrt(0.4**2 - 0.126**2))
+
+
+def _at_the_outer_radius():
+    w, _ = _start()
+    s = _step_towards(w, np.array([1.0, 0.0]), 40)
+    return w, s
+
+
+def test_the_steps_the_workspace_cuts_short_are_the_infeasible_ones() -> None:
+    """`feasible` (the IIDM's `iidm_feasible`) agrees with the controller: with the tool
+    against the outer radius the steps it leaves out are the ones the Cartesian stepper's
+    workspace cuts to less than FEASIBLE_FRACTION of their length; away from the bounds every
+    step is kept."""
+    w, _ = _at_the_outer_radius()
+    s = hold(w, 10)  # the tool where the stepper's target is
+    tool = w.task.tool_at(s)[:2]
+    assert np.hypot(*tool) == pytest.approx(object_pulling.WORKSPACE.max_radius, abs=1e-3)
+    acts = w.task.actions
+    length = np.linalg.norm(acts, axis=1)
+    aligned = acts[:, :2] @ (tool / np.linalg.norm(tool)) / (length + 1e-12)
+    feasible = w.task.feasible(s)
+    assert feasible[0] and not feasible[aligned > 0.9].any() and feasible[aligned < 0].all()
+    judged = 0
+    for a in range(1, len(acts)):
+        stepper = copy.copy(w.stepper)
+        start = stepper.target.copy()
+        stepper.step(acts[a])
+        kept = np.linalg.norm(stepper.target - start) / length[a]
+        if abs(kept - object_pulling.FEASIBLE_FRACTION) > 0.05:  # clear of the threshold
+            assert (kept >= object_pulling.FEASIBLE_FRACTION) == feasible[a], (a, kept)
+            judged += 1
+    assert judged >= 12
+    assert w.task.feasible(np.array([0.55, 0.0, 0.2, 1.5])).all()  # the tool well inside

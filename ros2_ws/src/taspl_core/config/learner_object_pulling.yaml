@@ -50,3 +50,11 @@ learner:
     # 10 s in 8 (6 without), no false alarm in 5.2 h (1); 30 seeds ("A still puck"): taught
     # within 0.12 m in all 30 (27).
     taut_probe_still: 40
+    # Only the tool steps the workspace leaves (nearly) whole: against the outer radius f,
+    # which seldom saw the edge, predicts the whole step and its pull, the controller cuts
+    # it, and the IIDM asked for the same step for good (benchmarks.md, "Only the steps the
+    # robot can take").
+    iidm_feasible: true
+    # The string caps d: d held 1.5 cm past the largest of the detector's warm-up is a
+    # longer string, found before f's error adds up ("Noticing changed dynamics").
+    change_taut_margin: 0.015

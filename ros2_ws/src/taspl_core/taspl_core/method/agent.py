@@ -109,7 +109,7 @@ def iidm_for(
         "uncertainty": uncertainty_weight(cfg, mode),
     }
     if not cfg.continuous_actions:
-        return IIDM(spec, model, **common)
+        return IIDM(spec, model, **common, feasible=cfg.iidm_feasible)
     if rng is None:
         raise ValueError("the CEM IIDM draws its candidates from a generator: pass rng")
     return CemIIDM(
@@ -263,19 +263,24 @@ class PilotingAgent:
         """The ticks the puck has stood still up to `s` in `watch`'s stream (0: not watched)."""
         return watch.see(s, self._steps()) if self.cfg.taut_probe_still else 0
 
-    def _see_taut(self, s: np.ndarray) -> None:
-        """Hold the taut dims of `s` with the last state's (cfg.taut_from_data or
-        cfg.taut_probe_still)."""
-        if not ((self.cfg.taut_from_data or self.cfg.taut_probe_still) and self.spec.taut_dims):
-            return
+    def _see_taut(self, s: np.ndarray) -> np.ndarray | None:
+        """The taut dims of `s` held with the last state's (cfg.taut_from_data,
+        taut_probe_still or change_taut_margin; None: none held), the largest kept."""
+        cfg = self.cfg
+        if not (cfg.taut_from_data or cfg.taut_probe_still or cfg.change_taut_margin):
+            return None
+        if not self.spec.taut_dims:
+            return None
         value, last = s[list(self.spec.taut_dims)], self._taut_last
         if not np.all(np.isfinite(value)):  # a lost track holds nothing
             self._taut_last = None
-            return
+            return None
         self._taut_last = value
-        if last is not None:
-            held, seen = np.minimum(value, last), self._taut_seen
-            self._taut_seen = held if seen is None else np.maximum(seen, held)
+        if last is None:
+            return None
+        held, seen = np.minimum(value, last), self._taut_seen
+        self._taut_seen = held if seen is None else np.maximum(seen, held)
+        return held
 
     def _uncertainty(self) -> float:
         return uncertainty_weight(self.cfg, self.mode)
@@ -415,7 +420,7 @@ class PilotingAgent:
         if self._prev is None:
             return
         s_next = np.asarray(s_next, dtype=np.float64)
-        self._see_taut(s_next)
+        held = self._see_taut(s_next)
         s, a = self._prev
         r = self._residual(s, s_next) if self._watching(s, s_next) else None
         self._prev = None
@@ -431,7 +436,7 @@ class PilotingAgent:
         ):
             self.dynamics.observe(s, a, s_next)
         if r is not None:
-            self._watch(r, mode)
+            self._watch(r, mode, held)
 
     def _residual(self, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
         """f's error per dim, in steps, on the last action, taken at `s`, and the s' it led
@@ -450,25 +455,34 @@ class PilotingAgent:
             return not stood_still(s, moved_to, self._steps(), self.cfg.change_still)
         return self.mode == "relearn_dynamics" and self.settling is not None
 
-    def _watch(self, r: np.ndarray, mode: str) -> None:
-        """f's residual `r` on a tick `_watching` chose, taken in `mode`."""
+    def _watch(self, r: np.ndarray, mode: str, held: np.ndarray | None) -> None:
+        """f's residual `r` on a tick `_watching` chose, taken in `mode`, and the taut dims'
+        value `held` at its end (`_see_taut`)."""
         if mode == "execute":
-            if self.detector.update(r):
-                x, baseline = self.detector.x, self.detector.median
-                evidence = self.detector.statistic
+            if self.detector.update(r, held):
                 self.changes_detected += 1
+                self.notice = f"the dynamics changed: {self._evidence()}; relearning f, pi_o kept"
                 self.relearn()
                 self.settling = Settling(self.cfg.settle_window, self.cfg.settle_tolerance)
-                self.notice = (
-                    "the dynamics changed: f's squared one-step error is "
-                    f"{np.exp(x - baseline):.0f}x its baseline "
-                    f"(CUSUM {evidence:.1f} > {self.cfg.change_threshold:g}); "
-                    "relearning f, pi_o kept"
-                )
         elif self.settling.update(log_error(r)):
             ticks = self.settling.ticks
             self.set_mode("execute")
             self.notice = f"f's error settled after {ticks} ticks of relearning; executing again"
+
+    def _evidence(self) -> str:
+        """What the detector saw, for a person."""
+        detector = self.detector
+        if detector.beyond is not None:
+            names = [self.spec.state_names[i] for i in self.spec.taut_dims]
+            return (
+                f"{', '.join(names)} held at {np.round(detector.beyond, 3).tolist()}, more than "
+                f"{self.cfg.change_taut_margin:g} past the largest before "
+                f"({np.round(detector.taut_max, 3).tolist()})"
+            )
+        return (
+            f"f's squared one-step error is {np.exp(detector.x - detector.median):.0f}x its "
+            f"baseline (CUSUM {detector.statistic:.1f} > {self.cfg.change_threshold:g})"
+        )
 
     def end_episode(self) -> None:
         """The next state is a reset, not the outcome of the last action (nor held with it)."""

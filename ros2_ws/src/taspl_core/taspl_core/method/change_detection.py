@@ -18,6 +18,11 @@ threshold 20 and z clipped at 3, a rise of 3 sds or more is reported after 9
 ticks, one of 1.5 sds after 21; the puck's nominal error comes in bursts of a few
 ticks as its string goes taut, which the clip keeps short of it: docs/benchmarks.md).
 
+A task's taut dims (`TaskSpec.taut_dims`, the puck's string: d <= its reach) give a
+second, direct sign: with `taut_margin` a taut dim held further past the largest value
+of the warm-up than the margin is a change at once, whatever f's error says. A string
+cannot be longer than it is; a tool seen further from the puck shows one that is.
+
 While f relearns, `Settling` watches x in steps (per dim or not) in windows of `window` ticks
 and says settled when a window's mean no longer improves on the previous
 window's by `settle_tolerance`: f has learned what it can from what it sees.
@@ -69,6 +74,10 @@ class ChangeDetector:
     square), not of its step: a dim f predicts closely (the car's beam angle) is not drowned
     by one it predicts loosely (the car's position)."""
 
+    taut_margin: float = 0.0
+    """How far past the warm-up's largest a taut dim may be held (its units) before that alone
+    is a change; 0: not watched."""
+
     @classmethod
     def of(cls, cfg: AgentConfig) -> ChangeDetector:
         """The detector the settings ask for (AgentConfig's change_*)."""
@@ -78,6 +87,7 @@ class ChangeDetector:
             threshold=cfg.change_threshold,
             clip=cfg.change_clip,
             per_dim=cfg.change_per_dim,
+            taut_margin=cfg.change_taut_margin,
         )
 
     def __post_init__(self) -> None:
@@ -87,6 +97,8 @@ class ChangeDetector:
             raise ValueError(
                 f"change_drift >= 0 and change_threshold > 0, not {self.drift}, {self.threshold}"
             )
+        if not (np.isfinite(self.taut_margin) and self.taut_margin >= 0):
+            raise ValueError(f"change_taut_margin is at least 0, not {self.taut_margin}")
         if not self.clip > self.drift:
             raise ValueError(
                 f"change_clip must exceed change_drift ({self.drift}), or no evidence adds up: "
@@ -101,6 +113,10 @@ class ChangeDetector:
         self.median = self.sd = self.x = float("nan")
         self.statistic = 0.0
         self.ticks = 0
+        self.taut_max: np.ndarray | None = None
+        """The largest held value of each taut dim over the warm-up."""
+        self.beyond: np.ndarray | None = None
+        """The taut dims' held values that were a change (None: f's error was)."""
 
     @property
     def armed(self) -> bool:
@@ -117,21 +133,29 @@ class ChangeDetector:
         self.median = float(np.median(xs))
         self.sd = max(MAD_TO_SD * float(np.median(np.abs(xs - self.median))), MIN_SD)
 
-    def update(self, r: np.ndarray) -> bool:
-        """Add f's residual of one tick (`residual`); True when the change is detected (then
-        restart()). Its x is kept in `self.x`."""
+    def update(self, r: np.ndarray, taut: np.ndarray | None = None) -> bool:
+        """Add f's residual of one tick (`residual`) and the taut dims' value held at its
+        end (None: none held); True when the change is detected (the caller restarts).
+        Its x is kept in `self.x`."""
         self.ticks += 1
         r = np.asarray(r, dtype=np.float64)
         if r.ndim != 1 or (self._warm and r.shape != self._warm[0].shape):
             raise ValueError(f"a residual is one value per state dim, not shape {r.shape}")
         if not self.armed:
             self._warm.append(r)
+            if self.taut_margin and taut is not None:
+                seen = self.taut_max
+                self.taut_max = taut.copy() if seen is None else np.maximum(seen, taut)
             if self.armed:
                 self._arm(np.vstack(self._warm))
             return False
         self.x = x = log_error(r / self.scale)
         z = min((x - self.median) / self.sd, self.clip)
         self.statistic = max(0.0, self.statistic + z - self.drift)
+        seen = self.taut_max
+        if seen is not None and taut is not None and np.any(taut > seen + self.taut_margin):
+            self.beyond = taut.copy()
+            return True
         return self.statistic > self.threshold
 
 

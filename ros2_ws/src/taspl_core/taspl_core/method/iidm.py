@@ -86,14 +86,19 @@ class IIDM:
         steer: bool = False,
         horizon: int = 1,
         uncertainty: float = 0.0,
+        feasible: bool = False,
     ):
         """`steer`: the unobserved target from the task's n(s, o_des) (`spec.steer_prior`);
         `horizon`: periods each action is held through f; `uncertainty`: cost per unit of
-        an ensemble f's weighted spread (negative: a bonus, to seek it out)."""
+        an ensemble f's weighted spread (negative: a bonus, to seek it out); `feasible`:
+        only the actions the task's `spec.feasible` allows from s are chosen."""
         if horizon < 1:
             raise ValueError(f"the IIDM's horizon is at least one control period, not {horizon}")
         if steer and spec.steer_prior is None:
             raise ValueError(f"{spec.name} has no n(s, o_des) (steer_prior) to steer with")
+        if feasible and spec.feasible is None:
+            raise ValueError(f"{spec.name} does not say which actions are feasible (feasible)")
+        self.feasible = spec.feasible if feasible else None
         self.spec = spec
         self.model = model
         self.steer = steer
@@ -193,11 +198,15 @@ class IIDM:
         floor: np.ndarray | None = None,
         exclude: int | None = None,
     ) -> int:
-        """The argmin; `exclude`: an action not to take (it left the robot standing still)."""
+        """The argmin over the feasible actions; `exclude`: an action not to take (it left
+        the robot standing still)."""
         costs = self.costs(s, o_des, uncertainty, floor=floor)
-        if exclude is not None:
+        if exclude is not None or self.feasible is not None:
             costs = costs.copy()
-            costs[exclude] = np.inf
+            if self.feasible is not None:
+                costs[~self.feasible(s)] = np.inf
+            if exclude is not None:
+                costs[exclude] = np.inf
         return int(np.argmin(costs))
 
 

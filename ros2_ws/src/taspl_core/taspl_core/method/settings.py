@@ -73,6 +73,12 @@ class AgentConfig:
         "the IIDM's w, one weight per state dim; empty: the task's own (TaskSpec.weights, "
         "the thesis's), which the expert and the oracle keep",
     )
+    iidm_feasible: bool = setting(
+        False,
+        "the discrete IIDM leaves out the actions the task says the robot cannot carry out "
+        "from s (TaskSpec.feasible: the puck's tool step cut short by the workspace), whose "
+        "outcome f predicts as if they were not",
+    )
     iidm_horizon: int = setting(
         1, "control periods the IIDM holds each action through f before it scores the outcome"
     )
@@ -131,6 +137,12 @@ class AgentConfig:
         False,
         "the detector weighs each dim's error by its own size in the baseline, not by its "
         "step: a rise on a dim f predicts closely is not drowned by one it predicts loosely",
+    )
+    change_taut_margin: float = setting(
+        0.0,
+        "in execute, a task's taut dim (the puck's d) held this far past the largest of the "
+        "detector's warm-up is a change at once (its units, m; 0: off): a string cannot be "
+        "longer than it is, so a tool seen further from the puck shows one that is",
     )
     stall_escape: float = setting(
         0.0,

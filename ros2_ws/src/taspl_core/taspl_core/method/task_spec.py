@@ -47,6 +47,10 @@ class TaskSpec:
     state_units: tuple[str, ...] = ()
     """Unit of each dim of s ("m", "rad/s"), for what a person reads (the keys' help); () if
     the task has none to give (the Gymnasium tasks)."""
+    feasible: Callable[[np.ndarray], np.ndarray] | None = None
+    """s -> a bool per discrete action: whether the robot can carry it out from s (the puck:
+    the workspace does not cut its tool step short); None: every action, always. Read where
+    AgentConfig.iidm_feasible is set."""
     action_dim: int = 0
     """Values of a continuous action, each in [-1, 1]; 0 for a discrete action set."""
     taut_dims: tuple[int, ...] = ()

@@ -39,10 +39,13 @@ class Workspace:
             raise ValueError(f"workspace lower {self.lower} exceeds upper {self.upper}")
 
     def clamp(self, p: np.ndarray) -> np.ndarray:
+        """The nearest target inside, for one point (3,) or a row of them (N, 3)."""
         q = np.clip(np.asarray(p, dtype=float), self.lower, self.upper)
-        r = float(np.hypot(q[0], q[1]))
-        if r > self.max_radius or 0.0 < r < self.min_radius:
-            q[:2] *= min(max(r, self.min_radius), self.max_radius) / r
+        r = np.hypot(q[..., 0], q[..., 1])
+        out = (r > self.max_radius) | ((r > 0.0) & (r < self.min_radius))
+        if np.any(out):
+            scale = np.clip(r, self.min_radius, self.max_radius) / np.where(out, r, 1.0)
+            q[..., :2] *= np.where(out, scale, 1.0)[..., None]
             q = np.clip(q, self.lower, self.upper)
         return q
 

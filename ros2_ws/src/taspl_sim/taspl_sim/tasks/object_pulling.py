@@ -42,6 +42,14 @@ WORKSPACE = Workspace(
     lower=(0.30, -0.60, 0.15), upper=(0.85, 0.60, 0.15), max_radius=0.72, min_radius=0.44
 )
 
+FEASIBLE_FRACTION = 0.9
+"""A step the workspace cuts to less than this fraction of its length is not one the robot
+can take from there (`ObjectPullingTask.feasible`): at the edge it moves the tool less or
+not at all, where f, which rarely saw the edge, predicts the whole step. Steps along the
+edge, cut by a little, are kept; at 0.5 half-cut ones were kept too, and f, relearned on
+their outcomes, misled the graph's long string (docs/benchmarks.md, "Only the steps the
+robot can take")."""
+
 VARIANTS: dict[str, ObjectPullingGeometry] = {
     "nominal": ObjectPullingGeometry(),
     "long_string": ObjectPullingGeometry(string_length=0.40),
@@ -158,6 +166,7 @@ class ObjectPullingTask(RobotTask):
             angular=(3,),
             steer_prior=lambda s, o_des: self.steer(s, o_des),
             taut_dims=(2,),  # d: the string cannot be longer than it is
+            feasible=self.feasible,
         )
 
     @property
@@ -191,8 +200,19 @@ class ObjectPullingTask(RobotTask):
         if not np.array_equal(data.qpos[list(self._q)], s[:2]):
             data.qpos[list(self._q)] = s[:2]
             data.qvel[list(self._v)] = 0.0
+        return self.tool_at(s)
+
+    def tool_at(self, s: np.ndarray) -> np.ndarray:
+        """The tool's position (world, m) at s's polar offset from the puck."""
         d, phi = float(s[2]), float(s[3])
         return np.array([s[0] + d * np.cos(phi), s[1] + d * np.sin(phi), self.geometry.tool_height])
+
+    def feasible(self, s: np.ndarray) -> np.ndarray:
+        """Per action, whether the workspace leaves at least FEASIBLE_FRACTION of its tool
+        step from the tool's place in s (holding still always can)."""
+        tool = self.workspace.clamp(self.tool_at(np.asarray(s, dtype=float)))
+        moved = np.linalg.norm(self.workspace.clamp(tool + ACTIONS) - tool, axis=1)
+        return moved >= FEASIBLE_FRACTION * np.linalg.norm(ACTIONS, axis=1) - 1e-12
 
     def holding_tool(self, s: np.ndarray) -> np.ndarray | None:
         """A string now too short for the tool-to-puck distance d = s[2]: the tool moved in,
