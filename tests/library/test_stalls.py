@@ -51,7 +51,8 @@ def test_a_world_that_ignores_the_action_gets_another_one(escape: float) -> None
     second = agent.act(S).action
     agent.observe(S)
     assert (second != first) if escape else (second == first)
-    costs = agent.iidm.costs(S, agent.policy.predict(S[:2]))
+    costs = agent.iidm.costs(S, agent.policy.predict(S[:2])).copy()
+    costs[~agent.spec.feasible(S)] = np.inf  # the puck's YAML: among the steps it can take
     if escape:  # the next best, not any other
         assert second == int(np.argsort(costs)[1]) and first == int(np.argmin(costs))
     agent.end_episode()  # a reset follows: nothing to leave out
