@@ -3,6 +3,8 @@
     python scripts/bench_dynamics_change.py                      # car: push and pivot_moved
     python scripts/bench_dynamics_change.py --env taspl/ObjectPulling-v0 --variant long_string
     python scripts/bench_dynamics_change.py --seeds 2 --nominal-minutes 5   # a quick look
+    python scripts/bench_dynamics_change.py --seed-offset 10     # held out: seeds 10-19
+    python scripts/bench_dynamics_change.py --teach teach_fit_updates=5000 --agent change_drift=0.75
     python scripts/bench_dynamics_change.py --variant push --nominal-minutes 0 \
         --agent reset_dynamics_on_relearn=false            # relearn from the current f
 
@@ -26,6 +28,7 @@ from tqdm import tqdm
 
 from taspl_core.bench.cli import parse_agent_settings
 from taspl_core.bench.dynamics_change import WatchSpec, check_executing_settings, teach, watch
+from taspl_core.envs.gym_tasks import env_defaults
 
 VARIANTS = {
     "taspl/CarBalance-v0": ["push", "pivot_moved"],
@@ -33,14 +36,14 @@ VARIANTS = {
 }
 
 
-def one_seed(job: tuple[str, int, tuple[str, ...], float, tuple]) -> list[dict]:
-    env, seed, variants, nominal_s, agent = job
-    policy, fdm, _ = teach(env, seed)
+def one_seed(job: tuple[str, int, tuple[str, ...], float, tuple, tuple]) -> list[dict]:
+    env, seed, variants, nominal_s, agent, taught = job
+    policy, fdm, _ = teach(env, seed, **dict(taught))
     rows = []
     for i, variant in enumerate(variants):
         # the nominal stream once per seed: its false alarms count for every variant's row
         nominal = nominal_s if i == 0 else 0.0
-        spec = WatchSpec(env, seed, variant, nominal_s=nominal, agent=agent)
+        spec = WatchSpec(env, seed, variant, nominal_s=nominal, agent=taught + agent)
         rows.append(watch(spec, policy, fdm))
     return rows
 
@@ -82,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", default="taspl/CarBalance-v0", choices=sorted(VARIANTS))
     parser.add_argument("--variant", nargs="+", help="default: the task's variants")
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument(
+        "--seed-offset", type=int, default=0, help="the first seed (as bench's): held-out seeds"
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--nominal-minutes", type=float, default=30.0)
     parser.add_argument("--out", type=Path, help="JSON lines of the rows")
@@ -90,16 +96,26 @@ def main(argv: list[str] | None = None) -> int:
         help="settings of the executing agent (flat names, as the learner's parameters); "
         "teaching uses the task's defaults, so not its IIDM or its models' shapes",
     )  # fmt: skip
+    parser.add_argument(
+        "--teach", nargs="+", default=[], metavar="KEY=VALUE",
+        help="settings of the teaching beside the task's defaults (the executing agent "
+        "has them too, --agent's beside)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     variants = tuple(args.variant or VARIANTS[args.env])
     try:
+        taught = parse_agent_settings(args.teach)
         settings = parse_agent_settings(args.agent)
-        check_executing_settings(args.env, settings)  # a bad name, value or shape: one line
+        env_defaults(args.env, **taught)  # a bad name or value: one line
+        check_executing_settings(args.env, settings, taught)  # or a shape
     except ValueError as exc:
         parser.error(str(exc))
     agent = tuple(settings.items())
     minutes = args.nominal_minutes * 60.0
-    jobs = [(args.env, seed, variants, minutes, agent) for seed in range(args.seeds)]
+    jobs = [
+        (args.env, seed, variants, minutes, agent, tuple(taught.items()))
+        for seed in range(args.seed_offset, args.seed_offset + args.seeds)
+    ]
     rows: list[dict] = []
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
         for seed_rows in tqdm(pool.imap_unordered(one_seed, jobs), total=len(jobs), unit="seed"):

@@ -348,3 +348,25 @@ def test_the_last_actions_prediction_is_made_once_and_again_when_f_changes() -> 
     np.testing.assert_array_equal(agent.last_prediction(), agent.predict_next(s, a))
     agent.observe(physics(s, a))
     assert agent.last_prediction() is None  # no action since
+
+
+@pytest.mark.parametrize("updates", [0, 200])
+def test_when_teaching_ends_f_takes_teach_fit_updates_steps_on_e(updates: int) -> None:
+    """teach -> execute fits f on all of E (cfg.teach_fit_updates); execute after relearning
+    f, or with the setting 0, leaves f as it is."""
+
+    def weights(agent: PilotingAgent) -> list[torch.Tensor]:
+        return [p.detach().clone() for p in agent.fdm.parameters()]
+
+    cfg = AgentConfig(explore_steps=0, teach_fit_updates=updates)
+    agent = PilotingAgent.create(SPEC, (1.0, 0.5), (0.02, 0.05), cfg, seed=0, mode="teach")
+    explore(agent, 300)
+    before, version = weights(agent), agent.dynamics.version
+    agent.set_mode("execute")
+    changed = not all(torch.equal(a, b) for a, b in zip(before, weights(agent), strict=True))
+    assert changed == bool(updates) and agent.dynamics.version == version + bool(updates)
+    agent.set_mode("relearn_dynamics")
+    explore(agent, 10)
+    before = weights(agent)
+    agent.set_mode("execute")
+    assert all(torch.equal(a, b) for a, b in zip(before, weights(agent), strict=True))

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from taspl_core.bench.dynamics_change import Stream, WatchSpec, check_executing_settings, watch
+from taspl_core.bench.dynamics_change import (
+    Stream,
+    WatchSpec,
+    check_executing_settings,
+    teach,
+    watch,
+)
 from taspl_core.envs.gym_tasks import TaskEnv
 from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.change_detection import ChangeDetector, Settling, log_error
@@ -143,6 +149,10 @@ def test_executing_settings_the_taught_models_cannot_run_are_refused_before_teac
     # the same values as the defaults, and settings of execution and detection, run
     check_executing_settings(puck, {"fdm_ensemble": 5, "change_still": 0.1, "stall_escape": 0.1})
     check_executing_settings("taspl/CarBalance-v0", {"change_per_dim": False})
+    # taught with other settings (--teach), the executing agent has them and may keep them
+    check_executing_settings(puck, {"change_still": 0.1}, {"fdm_ensemble": 1})
+    with pytest.raises(ValueError, match=r"^fdm_ensemble: .*fdm_ensemble=1"):
+        check_executing_settings(puck, {"fdm_ensemble": 5}, {"fdm_ensemble": 1})
 
 
 def test_settling_waits_for_the_error_to_stop_falling() -> None:
@@ -187,11 +197,30 @@ def test_the_car_switched_to_push_mid_episode_is_detected_and_f_relearned(car) -
     assert "the dynamics changed" in agent.notice
     stream.run_for(cfg.explore_steps * stream.dt)
     assert agent.mode == "relearn_dynamics"
-    stream.run_for(120.0)
+    for _ in range(10 * cfg.settle_window):  # settled: a window no better than the last
+        stream.step()
+        if stream.returns:
+            break
     assert agent.mode == "execute" and stream.returns
-    assert "settled" in agent.notice
+    assert agent.settling is None and "settled" in agent.notice
     for name, value in agent.policy.state_dict().items():
         assert torch.equal(value, policy[name]), f"pi_o changed: {name}"
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("teach_fit_updates", [0, 5000])
+def test_f_fitted_on_e_when_teaching_ends_raises_no_alarm_where_the_online_f_did(
+    teach_fit_updates: int,
+) -> None:
+    """The car's seed 9, taught as bench teaches it, its detector's drift 0.75: with the
+    online f alone its nominal execution raises a false alarm after 191 s (f errs on the
+    states the taught pi_o leads to, the last that teaching showed it); with f fitted on E
+    when teaching ends (teach_fit_updates) the CUSUM stays below the threshold, in 30
+    min at most 24 of its 30 (docs/benchmarks.md)."""
+    policy, fdm, _ = teach(CAR, 9, teach_fit_updates=teach_fit_updates)
+    stream = Stream.executing(CAR, policy, fdm, seed=9, change_drift=0.75)
+    stream.run_for(240.0)
+    assert bool(stream.detections) == (teach_fit_updates == 0)
 
 
 @pytest.mark.learning

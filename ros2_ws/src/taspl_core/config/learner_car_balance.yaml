@@ -19,9 +19,14 @@ learner:
     # on x about five times more than on theta, so each dim's error is taken in units of its own
     # baseline size (a moved pivot shows on theta); a tick's evidence is capped at 6 sds,
     # so the push's first few wild ticks are enough; and 30 of evidence, not 20, so a run
-    # of starts the warm-up did not see raises no alarm. With pi_o taught as above: push
-    # found within 2.4 s and the moved pivot within 6.2 s in every seed, 1 false alarm in
-    # 5.3 h (seed 9; 0 with the thesis's 5 pi_o updates).
+    # of starts the warm-up did not see raises no alarm. With pi_o taught as above, seeds
+    # 0-19: push found within 2.4 s and the moved pivot within 6.2 s in every seed, 1 false
+    # alarm in 10.6 h (seed 9: f biased on pi_o's own states; teach_fit_updates 5000 with
+    # change_drift 0.75 raises none, but costs the graph's short teaching 2 of 20 seeds).
     change_per_dim: true
     change_clip: 6.0
     change_threshold: 30.0
+    # f relearned after a detected change executes once a 300-tick window (60 s) of its error
+    # no longer falls: with 100, two of 20 seeds came back from the moved pivot with an f
+    # that held the car on the end stop; with 300 every episode after is centred.
+    settle_window: 300

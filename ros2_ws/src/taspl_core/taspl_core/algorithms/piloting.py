@@ -89,4 +89,6 @@ def run(
             ret = evaluate(eval_env, agent.decide, cfg.eval_episodes, seeds)
             curve.add(t, ret, window / cfg.eval_every, agent.corrections)
             window = 0
+    if agent.mode == "teach":  # the teacher leaves, as in the learner: f as it executes
+        agent.set_mode("execute")
     return Result(curve, steps, agent.corrections, explore_steps)

@@ -46,10 +46,13 @@ class WatchSpec:
     (("reset_dynamics_on_relearn", False),); teaching always uses the defaults."""
 
 
-def check_executing_settings(env: str, settings: dict[str, object]) -> None:
+def check_executing_settings(
+    env: str, settings: dict[str, object], taught: dict[str, object] | None = None
+) -> None:
     """Refuse, before any teaching, executing settings the taught models cannot run with:
-    teaching uses the task's defaults, so the action space and the models' shapes must be
-    theirs (one line, not a mismatch deep in the first decision)."""
+    teaching uses the task's defaults (and `taught`), so the action space and the models'
+    shapes must be theirs (one line, not a mismatch deep in the first decision)."""
+    taught = taught or {}
 
     def shape(cfg: AgentConfig) -> dict[str, object]:
         return {
@@ -59,21 +62,23 @@ def check_executing_settings(env: str, settings: dict[str, object]) -> None:
             "policy_layers": cfg.policy.layers,
         }
 
-    taught, executing = shape(env_defaults(env)), shape(env_defaults(env, **settings))
-    differ = [k for k in taught if taught[k] != executing[k]]
+    was = shape(env_defaults(env, **taught))
+    executing = shape(env_defaults(env, **(taught | settings)))
+    differ = [k for k in was if was[k] != executing[k]]
     if differ:
         raise ValueError(
             f"{', '.join(differ)}: the executing agent runs the models taught with {env}'s "
-            f"defaults ({', '.join(f'{k}={taught[k]}' for k in differ)}), so it "
+            f"defaults ({', '.join(f'{k}={was[k]}' for k in differ)}), so it "
             "cannot change them; set only how it executes and detects"
         )
 
 
-def teach(env: str, seed: int) -> tuple:
-    """pi_o and f as `bench --algorithm piloting --fdm offline` teaches them at `seed`."""
+def teach(env: str, seed: int, **settings: object) -> tuple:
+    """pi_o and f as `bench --algorithm piloting --fdm offline` teaches them at `seed` (with
+    `settings`, flat names, beside the task's defaults)."""
     torch.set_num_threads(1)
     torch.manual_seed(seed)
-    cfg = env_defaults(env)
+    cfg = env_defaults(env, **settings)
     spec = RunSpec("piloting", env, "offline", seed)
     box = cfg.continuous_actions
     ctx = Context(spec, cfg, np.random.default_rng(seed), TaskEnv(env, continuous=box))

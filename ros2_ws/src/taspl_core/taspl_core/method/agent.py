@@ -20,7 +20,8 @@ learned from at the next `act`). Modes:
   teach             pi_o acts through the IIDM; a correction h gives o_hat = o + h * e_o,
                     one immediate update of pi_o, and a batch update every T steps; f learns
                     online too unless cfg.online_fdm_in_teach is off
-  execute           pi_o and f act, nothing learns, corrections are ignored
+  execute           pi_o and f act, nothing learns, corrections are ignored (from teach,
+                    f first takes cfg.teach_fit_updates steps on E)
   relearn_dynamics  pi_o frozen, corrections ignored; only f learns (the reuse of Alg. 1)
 
 Beyond the thesis, with cfg.detect_dynamics_change the agent in execute watches f's
@@ -326,6 +327,8 @@ class PilotingAgent:
 
     def _switch(self, mode: str) -> None:
         self.learn()
+        if self.mode == "teach" and mode == "execute":
+            self._finish_teaching()
         self.mode = check_mode(mode)
         self._taut_on = self._taut_on or mode == "relearn_dynamics"
         self.iidm.uncertainty = self._uncertainty()
@@ -333,6 +336,13 @@ class PilotingAgent:
             self.after_explore = mode
         if mode == "execute" and self.detector is not None:
             self.detector.restart()  # the baseline is the error of the f that executes now
+
+    def _finish_teaching(self) -> None:
+        """The teacher has left: f takes cfg.teach_fit_updates steps on all of E. Online, the
+        last transitions, those of the taught pi_o, got the fewest steps; executing, pi_o
+        leads to just those states, where f's error is the change detector's baseline."""
+        if self.cfg.teach_fit_updates and self.dynamics.learns and len(self.dynamics.buffer):
+            self.dynamics.fit(self.cfg.teach_fit_updates)
 
     def relearn(self) -> None:
         """To relearn_dynamics; with cfg.reset_dynamics_on_relearn f starts afresh, seeded

@@ -50,6 +50,11 @@ class AgentConfig:
     explore_fit_updates: int = setting(
         1000, "f gradient steps on the N_e samples when exploring ends (32-64 passes)"
     )
+    teach_fit_updates: int = setting(
+        0,
+        "f gradient steps on E when teaching ends (teach -> execute; 0: none): f fitted to all "
+        "that teaching showed it, the taught pi_o's own states among them",
+    )
     null_target: str = setting(
         "state",
         "the IIDM's target of the unobserved dims: 'state' the task's n(s) (thesis); 'steer' "
