@@ -28,7 +28,6 @@ from tqdm import tqdm
 
 from taspl_core.bench.cli import parse_agent_settings
 from taspl_core.bench.dynamics_change import WatchSpec, check_executing_settings, teach, watch
-from taspl_core.envs.gym_tasks import env_defaults
 
 VARIANTS = {
     "taspl/CarBalance-v0": ["push", "pivot_moved"],
@@ -94,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--agent", nargs="+", default=[], metavar="KEY=VALUE",
         help="settings of the executing agent (flat names, as the learner's parameters); "
-        "teaching uses the task's defaults, so not its IIDM or its models' shapes",
+        "teaching uses the task's defaults and --teach, so not its IIDM or its models' shapes",
     )  # fmt: skip
     parser.add_argument(
         "--teach", nargs="+", default=[], metavar="KEY=VALUE",
@@ -106,8 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         taught = parse_agent_settings(args.teach)
         settings = parse_agent_settings(args.agent)
-        env_defaults(args.env, **taught)  # a bad name or value: one line
-        check_executing_settings(args.env, settings, taught)  # or a shape
+        check_executing_settings(args.env, settings, taught)  # a bad name, value or shape
     except ValueError as exc:
         parser.error(str(exc))
     agent = tuple(settings.items())

@@ -43,7 +43,7 @@ class WatchSpec:
     switch) over which the recovered episodes are counted."""
     agent: tuple[tuple[str, object], ...] = ()
     """Settings of the executing agent beside the task's defaults (flat names), e.g.
-    (("reset_dynamics_on_relearn", False),); teaching always uses the defaults."""
+    (("reset_dynamics_on_relearn", False),); teaching (`teach`) has its own."""
 
 
 def check_executing_settings(
@@ -68,7 +68,7 @@ def check_executing_settings(
     if differ:
         raise ValueError(
             f"{', '.join(differ)}: the executing agent runs the models taught with {env}'s "
-            f"defaults ({', '.join(f'{k}={was[k]}' for k in differ)}), so it "
+            f"settings ({', '.join(f'{k}={was[k]}' for k in differ)}), so it "
             "cannot change them; set only how it executes and detects"
         )
 
