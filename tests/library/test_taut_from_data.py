@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from taspl_core.graph.learner_setup import learner_agent
+from taspl_core.method.agent import PilotingAgent
 from taspl_core.method.task_spec import TaskSpec
 
 S = np.array([0.55, 0.0, 0.20, 0.0])  # the puck, the tool 0.20 m from it
@@ -102,15 +103,21 @@ def test_evaluation_aims_without_the_probe() -> None:
     assert [float(f[0]) for f in floors] == pytest.approx([0.40, 0.40 + agent.cfg.taut_probe])
 
 
-def test_a_still_puck_in_execute_is_probed_past_the_reach_seen_and_a_moving_one_is_not() -> None:
-    agent, _ = _agent(True, taut_probe_still=3)
-    probe = agent.cfg.taut_probe
-    floors = []
+def record_floors(agent: PilotingAgent) -> list[float | None]:
+    """The IIDM's floor of d at each of the agent's choices from now on (None: no floor)."""
+    floors: list[float | None] = []
     chooser = agent.iidm
     agent.iidm = lambda s, o_des, weight=None, *, floor=None, **kw: (
         floors.append(None if floor is None else float(floor[0]))
         or chooser(s, o_des, weight, floor=floor, **kw)
     )
+    return floors
+
+
+def test_a_still_puck_in_execute_is_probed_past_the_reach_seen_and_a_moving_one_is_not() -> None:
+    agent, _ = _agent(True, taut_probe_still=3)
+    probe = agent.cfg.taut_probe
+    floors = record_floors(agent)
 
     def tick(puck_x: float, d: float) -> None:
         s = np.array([puck_x, 0.0, d, 0.0])
@@ -138,12 +145,8 @@ def test_the_evaluation_watches_its_own_still_puck(on: bool) -> None:
     largest seen is no floor once f relearns."""
     agent, task = _agent(on, taut_probe_still=2)
     _see(agent, 0.30, 0.30)
-    floors = []
     chooser = agent.iidm
-    agent.iidm = lambda s, o_des, weight=None, *, floor=None: (
-        floors.append(None if floor is None else float(floor[0]))
-        or chooser(s, o_des, weight, floor=floor)
-    )
+    floors = record_floors(agent)
     for _ in range(3):
         agent.decide(S)
     assert floors == [None, None, pytest.approx(0.30 + agent.cfg.taut_probe)]

@@ -268,9 +268,8 @@ class PilotingAgent:
         """The taut dims of `s` held with the last state's (cfg.taut_from_data,
         taut_probe_still or change_taut_margin; None: none held), the largest kept."""
         cfg = self.cfg
-        if not (cfg.taut_from_data or cfg.taut_probe_still or cfg.change_taut_margin):
-            return None
-        if not self.spec.taut_dims:
+        watched = cfg.taut_from_data or cfg.taut_probe_still or cfg.change_taut_margin
+        if not (watched and self.spec.taut_dims):
             return None
         value, last = s[list(self.spec.taut_dims)], self._taut_last
         if not np.all(np.isfinite(value)):  # a lost track holds nothing

@@ -65,6 +65,8 @@ def _actions() -> np.ndarray:
 
 
 ACTIONS = _actions()
+STEP_LENGTHS = np.linalg.norm(ACTIONS, axis=1)
+"""Each action's tool step length (m), which `feasible` compares the clamped step with."""
 
 
 def hausdorff(path: np.ndarray, reference: np.ndarray) -> float:
@@ -212,7 +214,7 @@ class ObjectPullingTask(RobotTask):
         step from the tool's place in s (holding still always can)."""
         tool = self.workspace.clamp(self.tool_at(np.asarray(s, dtype=float)))
         moved = np.linalg.norm(self.workspace.clamp(tool + ACTIONS) - tool, axis=1)
-        return moved >= FEASIBLE_FRACTION * np.linalg.norm(ACTIONS, axis=1) - 1e-12
+        return moved >= FEASIBLE_FRACTION * STEP_LENGTHS - 1e-12
 
     def holding_tool(self, s: np.ndarray) -> np.ndarray | None:
         """A string now too short for the tool-to-puck distance d = s[2]: the tool moved in,
